@@ -114,9 +114,10 @@ class Run:
         return self._stability
 
     def record(self, step: int, x, load: float, iterations: int, extra: dict | None = None,
-               frequencies=None, step_length: float | None = None, modes=None):
+               frequencies=None, step_length: float | None = None, modes=None,
+               checkpoint: bool = True):
         """Write one converged state: probes, frequencies (and their modes), fields,
-        path.csv, summary."""
+        path.csv, and (``checkpoint``) the summary."""
         self.problem.set_state(x, load)
         self._last = (x.copy(), load)
         row = {"step": step, "load": load, **self.probe_values()}
@@ -143,8 +144,8 @@ class Run:
         self.summary["newton_iterations"] += iterations
         self.summary["probes"] = {p.name: row[p.name] for p in self.model.probes}
         self.summary["load"] = load
-        self.summary["wall_time_s"] = time.perf_counter() - self.start
-        self.writer.write_summary(self.summary)
+        if checkpoint:
+            self.checkpoint()
         probes = "  ".join(f"{k} {row[k]: .6e}" for k in self.summary["probes"])
         progress = f"step {step:4d}  load {load: .6e}  {probes}  newton {iterations:2d}"
         if step_length is not None:
@@ -154,6 +155,14 @@ class Run:
         if self.frequencies:
             progress += f"  f1 {row['f1_hz']: .2f} Hz"
         log.info(progress)
+
+    def checkpoint(self) -> None:
+        """summary.json rewritten, path.csv and meridian.csv forced to disk."""
+        self.summary["wall_time_s"] = time.perf_counter() - self.start
+        self.writer.write_summary(self.summary)
+        self.writer.sync()
+        if self.meridian:
+            self.meridian.sync()
 
     def meridian_modes(self, modes, load: float) -> None:
         """Samples of each mode (as a displacement) in meridian.csv, labelled ``mode K``."""
@@ -271,7 +280,8 @@ def run_path(run: Run) -> bool:
     key = scene_hash(scene.raw)
     resume = _resume(run, key) if run.resume else None
     tracker = _harmonic_tracker(run, continuation, resume) if run.harmonics is not None else None
-    stopped = None
+    stopped, pending = None, None
+    checkpoints = Checkpoints(run.comm)
     watched = run.inertia or run.frequencies > 0
     points = (
         follow(continuation, run.stability(), locate=run.inertia, resume=resume,
@@ -280,6 +290,7 @@ def run_path(run: Run) -> bool:
     )
     for stable in points:
         point = stable.point
+        found = len(run.summary["limit_points"]) + len(run.summary.get("bifurcations", []))
         for critical in stable.critical:
             entry = _critical_point(run, critical, point.step)
             run.summary["limit_points"].append(entry)
@@ -299,9 +310,12 @@ def run_path(run: Run) -> bool:
         frequencies = stable.state.frequencies if stable.state is not None else None
         modes = stable.state.modes if stable.state is not None else None
         run.record(point.step, point.x, point.load, point.iterations, extra, frequencies,
-                   point.ds, modes)
-        save_path_state(run.out, run.comm, point,
-                        stable.state.negative if stable.state is not None else None, key)
+                   point.ds, modes, checkpoint=False)
+        pending = (point, stable.state.negative if stable.state is not None else None)
+        found = found < len(run.summary["limit_points"]) + len(run.summary.get("bifurcations", []))
+        if checkpoints.due(found):
+            _checkpoint(run, pending, key)
+            pending = None
         if control["stop_at_limit"] and any(c.kind == "limit" for c in stable.critical):
             stopped = f"stopped at the first limit point (step {point.step})"
             break
@@ -310,6 +324,8 @@ def run_path(run: Run) -> bool:
                 harmonic or any(c.kind == "bifurcation" for c in stable.critical)):
             stopped = f"stopped at the first bifurcation (step {point.step})"
             break
+    if pending is not None:
+        _checkpoint(run, pending, key)
     run.summary["failed_increments"] += continuation.failed_increments
     run.summary["failures"] = [{"after_step": step, "step_length": ds, "reason": reason}
                                for step, ds, reason in continuation.failure_log]
@@ -422,6 +438,34 @@ class _Unwatched:
 
     def __init__(self, point):
         self.point, self.state, self.critical = point, None, []
+
+
+#: seconds between two checkpoints of a path run (summary, resume state, fsync of the rows)
+CHECKPOINT_SECONDS = 1.0
+
+
+class Checkpoints:
+    """When a path run saves its resume state: at the first point, at every critical point,
+    then once :data:`CHECKPOINT_SECONDS` have passed (rank 0's clock decides for all ranks).
+    Rows are written at every point whatever this says; a resume recomputes at most the
+    steps since the last checkpoint (they reproduce the same rows)."""
+
+    def __init__(self, comm: MPI.Comm):
+        self.comm, self.last = comm, None
+
+    def due(self, critical: bool) -> bool:
+        now = time.perf_counter()
+        due = self.last is None or critical or now - self.last >= CHECKPOINT_SECONDS
+        due = self.comm.bcast(due, root=0)
+        if due:
+            self.last = now
+        return due
+
+
+def _checkpoint(run: Run, pending, key: str) -> None:
+    point, negative = pending
+    run.checkpoint()
+    save_path_state(run.out, run.comm, point, negative, key)
 
 
 def _resume(run: Run, key: str):

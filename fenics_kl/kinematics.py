@@ -106,18 +106,20 @@ def linearised_bending_strain(
 
 
 def kink_angle(
-    conormal_plus: ufl.core.expr.Expr,
-    conormal_minus: ufl.core.expr.Expr,
-    normal_plus: ufl.core.expr.Expr,
-    normal_minus: ufl.core.expr.Expr,
+    conormal: ufl.core.expr.Expr, normal: ufl.core.expr.Expr, normal_other: ufl.core.expr.Expr
 ) -> ufl.core.expr.Expr:
     """Kink of a C0 surface across an edge, with the sign of ``b~`` (Remark 2).
 
-    ``nu_+`` and ``nu_-`` are the outward unit conormals of the two cells meeting at the edge
-    (they cancel on a smooth surface). The jump of ``x_{,nu}`` across the edge is
+    With ``nu_+``, ``nu_-`` the outward unit conormals of the two cells meeting at the edge
+    and ``n_+``, ``n_-`` their normals, the jump of ``x_{,nu}`` across the edge is
     ``-(nu_+ + nu_-)``, so the concentrated part of ``b~_{nu nu} = -x_{,nu nu} . n`` is
-    ``(nu_+ + nu_-) . n`` with ``n`` the mean normal: the sine of the kink angle, symmetric in
-    the two sides and independent of the edge orientation. At a clamped or symmetry edge the
-    minus side is the prescribed (reference) conormal and normal.
+    ``(nu_+ + nu_-) . n`` with ``n`` the mean normal, i.e. ``(nu_+ . n_- + nu_- . n_+) / 2``
+    (``nu . n = 0`` on each side). Both cells share the edge tangent ``e`` (the placement is
+    continuous) and ``nu = e x n`` up to the edge's orientation, so the two products are equal:
+    the kink is ``nu_+ . n_- = e . (n_+ x n_-)``, the sine of the kink angle, symmetric in the
+    two sides and independent of the edge orientation. Evaluating one product instead of the
+    symmetric mean halves what the form compiler generates for the interior-edge tangent (the
+    identity is checked in ``tests/test_surface.py``). At a clamped or symmetry edge the other
+    side is the prescribed (reference) normal or the mirror image.
     """
-    return 0.5 * ufl.dot(conormal_plus + conormal_minus, normal_plus + normal_minus)
+    return ufl.dot(conormal, normal_other)

@@ -11,8 +11,9 @@ Keys of bench.json (all measured by this script):
   elements): ``cap5_mesh``, ``cap5_limit_error``; every mesh tried in ``cap5_meshes_tried``;
   ``cap5_path_warm_cpu_s`` its CPU time (less disturbed by other jobs on a shared machine);
   ``cap5_path_by_max_step`` the same path with longer largest steps (fewer steps).
-* ``surface_jit_cold_s``: first compilation of the surface model's residual, tangent, load
-  derivative and energy (P2, clamped plate) in an empty FFCx cache.
+* ``surface_jit_cold_s``: first compilation of the surface model's nonlinear residual and
+  tangent (P2, clamped plate) in an empty FFCx cache; ``surface_jit_cold_load_and_energy_s``
+  then the load derivative and the energy (compiled when first used).
 * ``surface_newton_iteration_s`` and ``surface_bytes_per_dof``: per DOF count (square clamped
   plate, P2), one Newton iteration (residual + tangent assembly + linear solve) with MUMPS
   and with GMRES + GAMG, each in a fresh process under 1 and 2 ranks; memory per DOF is the
@@ -199,16 +200,24 @@ def surface_run(ranks: int, elements: int, solver: str, coupling: bool = False) 
     return json.loads(line[len("BENCH "):])
 
 
-def cold_jit() -> float:
+def cold_jit() -> dict:
+    """Seconds of the first compilation, in an empty FFCx cache, of the residual + tangent
+    (``surface_jit_cold_s``) and then of the load derivative and the energy (compiled on
+    demand: continuation and energy evaluation)."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, XDG_CACHE_HOME=cache)
-        code = ("from scripts.bench import plate_scene\n"
+        code = ("import json, time\n"
+                "from scripts.bench import plate_scene\n"
                 "from fenics_kl.models.build import build_model\n"
                 "from fenics_kl.models.problem import ShellProblem\n"
-                "print(ShellProblem(build_model(plate_scene(4))).jit_time)\n")
+                "p = ShellProblem(build_model(plate_scene(4)))\n"
+                "t = time.perf_counter(); p._load_residual; p._energy\n"
+                "print(json.dumps([p.jit_time, time.perf_counter() - t]))\n")
         finished = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
                                   capture_output=True, text=True, check=True)
-        return float(finished.stdout.strip().splitlines()[-1])
+        residual_tangent, others = json.loads(finished.stdout.strip().splitlines()[-1])
+        return {"surface_jit_cold_s": residual_tangent,
+                "surface_jit_cold_load_and_energy_s": others}
 
 
 #: effect -> its value in the toggled variant (the default is the other one)
@@ -325,7 +334,7 @@ def main() -> int:
     if args.effects_only:
         return write({"effects_off_saving": effects_budget()}, args.out)
     bench = cap_budget()
-    bench["surface_jit_cold_s"] = cold_jit()
+    bench.update(cold_jit())
     sizes = surface_sizes(args.max_dofs)
     # GMRES + GAMG is measured up to 15k dofs: it already needs hundreds of iterations there
     # (plate bending is fourth order), far slower than MUMPS

@@ -63,6 +63,33 @@ def test_reference_state_has_zero_energy_and_residual():
     assert problem.energy(x, 0.0) == 0.0
 
 
+def test_kink_is_the_same_seen_from_either_side():
+    """The meridian's kink at a node, ``nu_+ . n_-``, equals ``nu_- . n_+`` (one hoop
+    direction at the node), so evaluating one product is symmetric in the two elements."""
+    import ufl
+    from dolfinx import fem
+    from mpi4py import MPI
+
+    from fenics_kl.models.problem import JIT_OPTIONS
+
+    model = build_model(cap_scene(0.5, elements=12))
+    disc = model.disc
+    rng = np.random.default_rng(MPI.COMM_WORLD.rank)
+    model.u.x.array[:] = 0.01 * rng.standard_normal(model.u.x.array.size)  # kinked
+    model.u.x.scatter_forward()
+    x = disc.position(model.u)
+    nu, n = disc.outward_conormal(x), disc.frame(x).normal
+    plus, minus = ufl.dot(nu("+"), n("-")), ufl.dot(nu("-"), n("+"))
+
+    def integral(expr):
+        form = fem.form(expr * disc.interior_edges.measure, jit_options=JIT_OPTIONS)
+        return MPI.COMM_WORLD.allreduce(fem.assemble_scalar(form))
+
+    size = integral(plus**2)
+    assert size > 1e-6
+    assert integral((plus - minus) ** 2) <= 1e-24 * size
+
+
 def test_linear_plate_centre_and_profile():
     """Small-load deflection q a^4/(64 D) within 0.1%, profile q (a^2-r^2)^2/(64 D) within 0.5%
     of the centre value (Timoshenko & Woinowsky-Krieger, Art. 62)."""

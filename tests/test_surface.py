@@ -118,6 +118,29 @@ def test_linear_measures_grow_like_one_minus_cos():
     assert ratios[2] == pytest.approx(ratios[0], rel=1e-8)
 
 
+def test_kink_is_the_same_seen_from_either_side(cap_problem):
+    """``kinematics.kink_angle`` evaluates ``nu_+ . n_-`` only: it equals ``nu_- . n_+`` (the
+    placement is continuous across the edge), so the kink is symmetric in the two cells."""
+    model = cap_problem.model
+    disc = model.disc
+    rng = np.random.default_rng(MPI.COMM_WORLD.rank)
+    model.u.x.array[:] = 0.02 * rng.standard_normal(model.u.x.array.size)  # kinked everywhere
+    model.u.x.scatter_forward()
+    x = disc.position(model.u)
+    nu, n = disc.outward_conormal(x), disc.frame(x).normal
+    plus, minus = ufl.dot(nu("+"), n("-")), ufl.dot(nu("-"), n("+"))
+    dS = disc.interior_edges.measure
+
+    def integral(expr):
+        form = fem.form(expr * dS, jit_options=JIT_OPTIONS)
+        return MPI.COMM_WORLD.allreduce(fem.assemble_scalar(form))
+
+    size = integral(plus**2)
+    assert size > 1e-3  # the deformed mesh is really kinked
+    assert integral((plus - minus) ** 2) <= 1e-24 * size
+    model.u.x.array[:] = 0.0
+
+
 def test_tangent_is_the_derivative_of_the_residual(cap_problem):
     problem = cap_problem
     model = problem.model

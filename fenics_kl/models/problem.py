@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import ufl
@@ -20,9 +21,11 @@ from petsc4py import PETSc
 
 from fenics_kl.constitutive import Material
 
-#: FFCx options: deliberate quadrature degrees are set per model; -O1 keeps the C compiler's
-#: time on the large tangent kernels bounded while assembly stays fast.
-JIT_OPTIONS = {"cffi_extra_compile_args": ["-O1"], "cffi_libraries": ["m"]}
+#: C compiler options of the JIT: -O1 keeps the compiler's time on the large tangent kernels
+#: bounded while assembly stays fast (-O2 compiles the surface tangent 2.6 times longer for a
+#: 5 % faster assembly); -g0 because Python's default flags ask for debug information, whose
+#: variable tracking took 60 % of the tangent's compilation (``scripts/bench.py``).
+JIT_OPTIONS = {"cffi_extra_compile_args": ["-O1", "-g0"], "cffi_libraries": ["m"]}
 
 
 @dataclass
@@ -74,23 +77,29 @@ class ShellProblem:
             total = total + model.load * model.load_potential
         residual = ufl.derivative(total, self.u, v)
         tangent = ufl.derivative(residual, self.u, du)
-        options = {"quadrature_degree": model.quadrature_degree}
+        self._total, self._test = total, v
         start = time.perf_counter()
-        self._residual = fem.form(residual, form_compiler_options=options, jit_options=JIT_OPTIONS)
-        self._tangent = fem.form(tangent, form_compiler_options=options, jit_options=JIT_OPTIONS)
-        self._load_residual = (
-            fem.form(
-                ufl.derivative(model.load_potential, self.u, v),
-                form_compiler_options=options,
-                jit_options=JIT_OPTIONS,
-            )
-            if model.load_potential is not None
-            else None
-        )
-        self._energy = fem.form(total, form_compiler_options=options, jit_options=JIT_OPTIONS)
-        self.jit_time = time.perf_counter() - start
+        self._residual = self._compile(residual)
+        self._tangent = self._compile(tangent)
+        self.jit_time = time.perf_counter() - start  # residual and tangent; the rest on demand
         self.bcs = model.dirichlet
         self._point = self._point_load_vector()
+
+    def _compile(self, form: ufl.Form) -> fem.Form:
+        options = {"quadrature_degree": self.model.quadrature_degree}
+        return fem.form(form, form_compiler_options=options, jit_options=JIT_OPTIONS)
+
+    @cached_property
+    def _load_residual(self) -> fem.Form | None:
+        """``dP/du``, compiled when a solver first asks for the load derivative."""
+        if self.model.load_potential is None:
+            return None
+        return self._compile(ufl.derivative(self.model.load_potential, self.u, self._test))
+
+    @cached_property
+    def _energy(self) -> fem.Form:
+        """``Pi``, compiled when first evaluated."""
+        return self._compile(self._total)
 
     # -- vectors and matrices -------------------------------------------------------------
     def create_vector(self) -> PETSc.Vec:

@@ -88,10 +88,15 @@ class MeridianRecorder:
             self._csv.writerow([label, step, repr(float(load)), repr(float(s_i)),
                                 *(repr(float(v)) for v in row)])
         self._file.flush()
-        os.fsync(self._file.fileno())
+
+    def sync(self) -> None:
+        """Force meridian.csv to disk (a checkpoint)."""
+        if self._file is not None:
+            os.fsync(self._file.fileno())
 
     def close(self) -> None:
         if self._file is not None:
+            self.sync()
             self._file.close()
             self._file = None
 

@@ -1,8 +1,10 @@
 """Results on disk, written as each state converges so an interrupted run loses nothing.
 
 ``DIR/path.csv``: one row per converged state (``step, load``, the probes by name, the lowest
-frequencies ``f1_hz, ...`` when asked, ``negative_eigenvalues`` when computed), flushed per row.
-``DIR/summary.json``: rewritten atomically after every step, final values at the end.
+frequencies ``f1_hz, ...`` when asked, ``negative_eigenvalues`` when computed), flushed per row
+(a killed process loses no row) and forced to disk (fsync) at every checkpoint.
+``DIR/summary.json``: rewritten atomically at every checkpoint (a path run checkpoints at most
+once a second, and at every critical point), final values at the end.
 ``DIR/fields.bp``, ``DIR/resultants.bp``: ParaView fields (:mod:`fenics_kl.output.fields`).
 Only rank 0 writes the text files; the field writer is collective.
 """
@@ -55,6 +57,10 @@ class ResultsWriter:
         if self._csv is not None:
             self._csv.writerow({k: _format(row.get(k, math.nan)) for k in self.columns})
             self._file.flush()
+
+    def sync(self) -> None:
+        """Force path.csv to disk (a checkpoint)."""
+        if self._csv is not None:
             os.fsync(self._file.fileno())
 
     def write_summary(self, summary: dict[str, Any]) -> None:
@@ -73,6 +79,7 @@ class ResultsWriter:
 
     def close(self) -> None:
         if self._csv is not None:
+            self.sync()
             self._file.close()
             self._csv = None
 

@@ -1,5 +1,6 @@
-"""Path state on disk, saved after every converged point, so ``--resume DIR`` continues a
-killed or interrupted run exactly where it stopped.
+"""Path state on disk, saved at every checkpoint of a path run (its first point, every critical
+point, then once a second: :class:`fenics_kl.analyses.Checkpoints`), so ``--resume DIR``
+continues a killed or interrupted run from there to the same path.
 
 Each rank writes its owned part of the state and tangent vectors
 (``DIR/state/rank-R-of-N.npz``, written atomically), so a run resumes on the same number of

@@ -55,11 +55,9 @@ def interior_kink_energy(
 ) -> ufl.Form:
     """Symmetric interior penalty on every interior edge, relative to the reference kink."""
     q = _side_quantities(disc, u, material, nonlinear)
-    current = kinematics.kink_angle(
-        q["conormal"]("+"), q["conormal"]("-"), q["normal"]("+"), q["normal"]("-")
-    )
+    current = kinematics.kink_angle(q["conormal"]("+"), q["normal"]("+"), q["normal"]("-"))
     reference = kinematics.kink_angle(
-        q["conormal_ref"]("+"), q["conormal_ref"]("-"), q["normal_ref"]("+"), q["normal_ref"]("-")
+        q["conormal_ref"]("+"), q["normal_ref"]("+"), q["normal_ref"]("-")
     )
     if not nonlinear:
         current = reference + linearise(current, u)
@@ -73,7 +71,7 @@ def clamped_kink_energy(
 ) -> ufl.Form:
     """Nitsche condition for a clamped edge: the conormal stays the reference one."""
     q = _side_quantities(disc, u, material, nonlinear)
-    kink = kinematics.kink_angle(q["conormal"], -q["conormal_ref"], q["normal"], q["normal_ref"])
+    kink = kinematics.kink_angle(q["conormal"], q["normal"], q["normal_ref"])
     return _edge_energy(q["moment"], kink, material, edges, penalty)
 
 
@@ -84,12 +82,8 @@ def symmetry_kink_energy(
     """Nitsche condition for a symmetry edge: kink against the mirror image of the shell."""
     q = _side_quantities(disc, u, material, nonlinear)
     mirror = ufl.Identity(3) - 2 * ufl.outer(plane_normal, plane_normal)
-    current = kinematics.kink_angle(
-        q["conormal"], mirror * q["conormal"], q["normal"], mirror * q["normal"]
-    )
-    reference = kinematics.kink_angle(
-        q["conormal_ref"], mirror * q["conormal_ref"], q["normal_ref"], mirror * q["normal_ref"]
-    )
+    current = kinematics.kink_angle(q["conormal"], q["normal"], mirror * q["normal"])
+    reference = kinematics.kink_angle(q["conormal_ref"], q["normal_ref"], mirror * q["normal_ref"])
     return _edge_energy(q["moment"], current - reference, material, edges, penalty)
 
 
