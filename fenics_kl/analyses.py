@@ -201,7 +201,8 @@ class Run:
 
     def newton(self, x, load: float) -> newton.NewtonResult:
         s = self.scene.solver
-        return newton.solve(self.problem, x, load, rtol=s["rtol"], max_it=s["max_iterations"])
+        return newton.solve(self.problem, x, load, rtol=s["rtol"], max_it=s["max_iterations"],
+                            linear=s["linear"])
 
 
 def run_static(run: Run) -> bool:

@@ -107,6 +107,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "atol": Key(Real, 1e-12, minimum=0),
         "max_iterations": Key(int, 30, minimum=1),
         "load_steps": Key(list, None, help="loads (physical units) of a static analysis"),
+        "linear": Key(str, "direct", choices=("direct", "iterative"),
+                      help="linear solver of static Newton solves"),
     },
     "path": {
         "step": Key(Real, 0.01, above=0, help="initial arclength step (scaled)"),
@@ -335,6 +337,9 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
         solver["load_steps"] = _numbers(
             f"{prefix}solver.", "load_steps", solver["load_steps"], (len(solver["load_steps"]),)
         )
+    if solver["linear"] == "iterative" and analysis != "static":
+        raise SceneError(f"{prefix}solver.linear: 'iterative' serves static analyses only (a "
+                         f"{analysis} analysis factorises the tangent); allowed: 'direct'")
     if analysis in ("static", "path", "buckling") and primary is None:
         raise SceneError(f"{prefix}loads: a {analysis} analysis needs at least one load")
     stability = tables["stability"]

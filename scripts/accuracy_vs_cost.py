@@ -397,21 +397,22 @@ LIMITS = {
     "cap5_path_warm_s": (
         "The path has {cap5_steps} steps at the scene's default step controls; each costs "
         "{per_step_ms:.1f} ms: an arclength corrector, an LDL^T inertia factorisation, a "
-        "shift-invert eigen-solve and the durable per-step writes for resumption (path.csv "
-        "with fsync, summary.json, the path state). With tens of DOFs the arithmetic is "
-        "negligible; the study's run of this mesh splits its time into {cap_split} The levers: "
-        "fewer steps (`cap5_path_by_max_step`), result files synced less often than every "
-        "step, and the per-step Python (a new KSP and EPS per step)."),
+        "shift-invert eigen-solve, a row of path.csv (flushed), and at most once a second a "
+        "checkpoint (summary.json, the resume state, fsync). With tens of DOFs the arithmetic "
+        "is negligible; the study's run of this mesh splits its time into {cap_split} What "
+        "is left is per-step Python and PETSc/SLEPc set-up (a new KSP and EPS per step); "
+        "fewer steps cost less (`cap5_path_by_max_step`)."),
     "surface_jit_cold_s": (
-        "The C compiler on the generated tangent kernel of the nonlinear energy (C0 interior "
-        "penalty, curvatures of X_h + u); it is paid once per (degree, effects) combination "
-        "and cached. {quadrature}"),
+        "The C compiler (-O1, no debug information) on the generated tangent kernels of the "
+        "nonlinear energy; the largest is the interior-edge kernel (the consistency term, "
+        "mean normal moment times kink, differentiated twice on both cells). Paid once per "
+        "(degree, effects) combination, then cached. {quadrature}"),
     "surface_newton_iteration_s": (
         "With MUMPS the time grows as DOFs^{mumps_exponent:.2f} between the two largest "
-        "meshes: the fill-in of the LU factorisation (assembly grows linearly). GMRES + GAMG "
-        "needs hundreds to thousands of iterations (`surface_iterative`): algebraic multigrid "
-        "made for second-order operators does not fit the C0 interior-penalty plate (bending "
-        "is fourth order)."),
+        "meshes: the fill-in of the LU factorisation (assembly grows linearly). The iterative "
+        "option's iteration count grows with the mesh (`surface_iterative`): ILU(1) "
+        "subdomain solves do not remove the h^-4 growth of the bending operator's condition "
+        "number, and GAMG's aggregation does not fit it either."),
     "surface_bytes_per_dof": (
         "The MUMPS factors (fill-in), the tangent's sparsity (a P2 vector field with "
         "interior-facet couplings) and the PETSc/dolfinx copies of the mesh data."),
@@ -439,12 +440,19 @@ def budget_lines(bench: dict, rows: list[dict], quadrature: dict | None) -> list
         bound, kind = BUDGETS.get(key, (None, None))
         met = ""
         if bound is not None:
-            best = max(value.values()) if isinstance(value, dict) else value
+            best = max(leaves(value))
             met = "yes" if (best <= bound if kind == "max" else best >= bound) else "no"
         budget = "" if bound is None else ("&le; " if kind == "max" else "&ge; ") + f"{bound:g}"
         limit = LIMITS.get(key, "").format(**facts)
         lines.append(f"| `{key}` | {format_value(value)} | {budget} | {met} | {limit} |")
     return lines
+
+
+def leaves(value) -> list[float]:
+    """The numbers of a (nested) bench.json value."""
+    if isinstance(value, dict):
+        return [x for v in value.values() for x in leaves(v)]
+    return [value]
 
 
 def mumps_exponent(seconds: dict) -> float:

@@ -16,9 +16,11 @@ Keys of bench.json (all measured by this script):
   then the load derivative and the energy (compiled when first used).
 * ``surface_newton_iteration_s`` and ``surface_bytes_per_dof``: per DOF count (square clamped
   plate, P2), one Newton iteration (residual + tangent assembly + linear solve) with MUMPS
-  and with GMRES + GAMG, each in a fresh process under 1 and 2 ranks; memory per DOF is the
-  growth of the peak resident memory (all ranks) from the smallest mesh, per added DOF.
-* ``mpi2_speedup``: time per MUMPS Newton iteration on 1 rank / on 2 ranks, per DOF count.
+  and with the iterative option (``[solver] linear = "iterative"``,
+  ``fenics_kl.solvers.newton.ITERATIVE``), each in a fresh process under 1 and 2 ranks;
+  memory per DOF is the growth of the peak resident memory (all ranks) from the smallest
+  mesh, per added DOF.
+* ``mpi2_speedup``: time per Newton iteration on 1 rank / on 2 ranks, per solver and DOF count.
 * ``effects_off_saving``: what leaving a term out saves, per effect, on the same mesh: the
   residual + tangent assembly (the per-iteration cost the terms change) of a surface scene
   (clamped square plate, P2) and a meridian scene (the lambda = 5 cap, 240 cubic elements)
@@ -146,6 +148,7 @@ def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict
 
     from fenics_kl.models.build import build_model
     from fenics_kl.models.problem import ShellProblem
+    from fenics_kl.solvers import newton
 
     problem = ShellProblem(build_model(plate_scene(elements, coupling)))
     x, b, dx = problem.create_vector(), problem.create_vector(), problem.create_vector()
@@ -156,20 +159,20 @@ def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict
         ksp.setType("preonly")
         ksp.getPC().setType("lu")
         ksp.getPC().setFactorSolverType("mumps")
-    else:
-        ksp.setType("gmres")
-        ksp.getPC().setType("gamg")
-        ksp.setTolerances(rtol=1e-8, max_it=2000)
     timings = []
-    for _ in range(2):  # the second iteration is timed (first touches every page)
-        problem.comm.barrier()
-        start = time.perf_counter()
-        problem.residual(x, 1.0, b)
-        problem.jacobian(x, 1.0, A)
-        ksp.setOperators(A)
-        ksp.solve(b, dx)
-        problem.comm.barrier()
-        timings.append(time.perf_counter() - start)
+    with newton.linear_options("bench_", "iterative" if solver == "iterative" else "direct"):
+        if solver == "iterative":  # the scene's [solver] linear = "iterative"
+            ksp.setOptionsPrefix("bench_")
+            ksp.setFromOptions()
+        for _ in range(2):  # the second iteration is timed (first touches every page)
+            problem.comm.barrier()
+            start = time.perf_counter()
+            problem.residual(x, 1.0, b)
+            problem.jacobian(x, 1.0, A)
+            ksp.setOperators(A)
+            ksp.solve(b, dx)
+            problem.comm.barrier()
+            timings.append(time.perf_counter() - start)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # ru_maxrss is in kB
     return {
         "dofs": problem.size,
@@ -336,11 +339,8 @@ def main() -> int:
     bench = cap_budget()
     bench.update(cold_jit())
     sizes = surface_sizes(args.max_dofs)
-    # GMRES + GAMG is measured up to 15k dofs: it already needs hundreds of iterations there
-    # (plate bending is fourth order), far slower than MUMPS
     runs = {(ranks, n, solver): surface_run(ranks, n, solver)
-            for ranks in (1, 2) for n in sizes for solver in ("mumps", "gamg")
-            if solver == "mumps" or 3 * (2 * n + 1) ** 2 <= 15_000}
+            for ranks in (1, 2) for n in sizes for solver in ("mumps", "iterative")}
 
     def label(ranks, n, solver):
         return f"{ranks} rank(s), {solver}, {runs[(ranks, n, solver)]['dofs']} dofs"
@@ -357,10 +357,11 @@ def main() -> int:
     }
     bench["surface_iterative"] = {label(*k): {"converged": v["converged"],
                                               "iterations": v["krylov_iterations"]}
-                                  for k, v in runs.items() if k[2] == "gamg"}
+                                  for k, v in runs.items() if k[2] == "iterative"}
     bench["mpi2_speedup"] = {
-        f"{runs[(1, n, 'mumps')]['dofs']} dofs":
-        runs[(1, n, "mumps")]["seconds"] / runs[(2, n, "mumps")]["seconds"] for n in sizes
+        solver: {f"{runs[(1, n, solver)]['dofs']} dofs":
+                 runs[(1, n, solver)]["seconds"] / runs[(2, n, solver)]["seconds"] for n in sizes}
+        for solver in ("mumps", "iterative")
     }
     bench["effects_off_saving"] = effects_budget()
     return write(bench, args.out)

@@ -44,6 +44,17 @@ def test_bad_value_is_one_line_naming_the_key(tmp_path, change, expected):
     assert "Traceback" not in result.stderr + result.stdout
 
 
+def test_iterative_linear_solver_is_refused_for_a_path(tmp_path):
+    """A path analysis factorises the tangent (inertia, augmented system): one line, exit 2."""
+    data = tomllib.loads((SCENES / "cap-lambda5.toml").read_text())
+    data.setdefault("solver", {})["linear"] = "iterative"
+    with pytest.raises(SceneError, match=r"solver\.linear: 'iterative' serves static"):
+        parse_scene(data, "cap-lambda5.toml")
+    data["solver"]["linear"] = "krylov"
+    with pytest.raises(SceneError, match=r"solver\.linear.*'direct', 'iterative'"):
+        parse_scene(data, "cap-lambda5.toml")
+
+
 def test_malformed_toml(tmp_path):
     path = edited(tmp_path, BASE.replace("[material]", "[material"))
     result = fenics_kl("run", str(path), check=False)

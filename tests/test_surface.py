@@ -237,6 +237,29 @@ def test_square_plate_linear_range(condition, reference):
     assert ratio == pytest.approx(1.0, abs=tolerance)
 
 
+def test_iterative_linear_solver_gives_the_direct_solution():
+    """``[solver] linear = "iterative"`` (GMRES + additive Schwarz/ILU(1)) reaches the same
+    Newton solution as MUMPS: the clamped plate of the test above, to the Krylov tolerance."""
+    from fenics_kl.solvers import newton
+
+    q = 1e-3 * D
+    model = build_model(
+        scene({"kind": "rectangular_plate", "Lx": 1.0, "Ly": 1.0},
+              boundary={s: "clamped" for s in SIDES}, degree=3, elements=8, pressure=q)
+    )
+    problem = ShellProblem(model)
+    deflections = []
+    for linear in ("direct", "iterative", "direct"):
+        x = problem.create_vector()
+        x.set(0.0)
+        result = newton.solve(problem, x, q, rtol=1e-9, linear=linear)
+        assert result.converged, (linear, result.reason)
+        problem.set_state(x, q)
+        deflections.append(centre_deflection(model))
+    assert deflections[1] == pytest.approx(deflections[0], rel=1e-6)
+    assert deflections[2] == deflections[0]  # the iterative options did not stay behind
+
+
 def test_enclosed_volume_variation_is_normal_flux():
     """``d/dt V(X + t w) = int n . w dA`` for a displacement vanishing on the boundary.
 

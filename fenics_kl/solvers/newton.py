@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from petsc4py import PETSc
@@ -56,6 +57,31 @@ def lu_mumps(ksp: PETSc.KSP, factorisation: str = PETSc.PC.Type.LU) -> None:
     pc.setFactorSolverType("mumps")
 
 
+#: ``linear = "iterative"``: GMRES with overlapping additive Schwarz and ILU(1) subdomain
+#: solves (PETSc options, so ``-newton_ksp_*``, ``-newton_sub_pc_*`` still override them).
+#: GAMG's smoothed aggregation is no preconditioner for the bending (fourth-order) operator.
+ITERATIVE = {"ksp_type": "gmres", "ksp_gmres_restart": 100, "ksp_rtol": 1e-8,
+             "ksp_max_it": 2000, "pc_type": "asm", "pc_asm_overlap": 1, "sub_pc_type": "ilu",
+             "sub_pc_factor_levels": 1}
+
+
+@contextmanager
+def linear_options(options_prefix: str, linear: str = "direct"):
+    """With ``linear = "iterative"``, the :data:`ITERATIVE` options under ``options_prefix``
+    (those the user has not set) for the duration of a solve, removed afterwards so later
+    solves with the same prefix are not affected."""
+    options = PETSc.Options()
+    added = [name for name in ITERATIVE if linear == "iterative"
+             and not options.hasName(options_prefix + name)]
+    for name in added:
+        options.setValue(options_prefix + name, ITERATIVE[name])
+    try:
+        yield
+    finally:
+        for name in added:
+            options.delValue(options_prefix + name)
+
+
 def configure_snes(
     snes: PETSc.SNES,
     options_prefix: str,
@@ -63,8 +89,10 @@ def configure_snes(
     rtol: float,
     stol: float,
     max_it: int,
+    linear: str = "direct",
 ) -> None:
-    """Newton line search (basic), MUMPS LU, tolerances; then the prefixed options."""
+    """Newton line search (basic), MUMPS LU (``linear = "direct"``) or :data:`ITERATIVE`,
+    tolerances; then the prefixed options."""
     snes.setOptionsPrefix(options_prefix)
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     options = PETSc.Options()
@@ -72,7 +100,8 @@ def configure_snes(
         options.setValue(options_prefix + "snes_linesearch_type", "basic")
     snes.setTolerances(atol=atol, rtol=rtol, stol=stol, max_it=max_it)
     snes.setMaxFunctionEvaluations(max(10000, 10 * max_it))
-    lu_mumps(snes.getKSP())
+    if linear == "direct":
+        lu_mumps(snes.getKSP())
     snes.getKSP().setErrorIfNotConverged(False)
     snes.setFromOptions()
 
@@ -95,13 +124,15 @@ def solve(
     raise_on_nonfinite: bool = False,
     monitor: Callable[[int, float, float], None] | None = None,
     floor_rtol: float = 1e-6,
+    linear: str = "direct",
 ) -> NewtonResult:
     """Solve ``R(x, load) = 0`` for ``x`` in place (the initial guess on entry).
 
     ``atol`` defaults to ``1e-10 |load dR/dload|`` when that is nonzero (a force scale), else
     0 (relative test only). ``monitor(k, |R_k|, |du_k . R_{k-1}|)`` is called per iteration.
     A NaN/Inf residual stops the solve at once: ``converged=False`` with a reason saying so,
-    or :class:`NonFiniteResidualError` when ``raise_on_nonfinite``.
+    or :class:`NonFiniteResidualError` when ``raise_on_nonfinite``. ``linear``: the tangent
+    solve, ``"direct"`` (MUMPS LU) or ``"iterative"`` (:data:`ITERATIVE`).
 
     Thin shells have a residual round-off floor (about machine epsilon times the condition
     number times the force scale; the Green–Lagrange strain ``(a - A)/2`` alone carries an
@@ -168,9 +199,10 @@ def solve(
     snes.setFunction(residual, f)
     snes.setJacobian(jacobian, A)
     snes.setMonitor(record)
-    configure_snes(snes, options_prefix, atol, rtol, stol, max_it)
-    snes.setConvergenceTest(converged)
-    snes.solve(None, x)
+    with linear_options(options_prefix, linear):
+        configure_snes(snes, options_prefix, atol, rtol, stol, max_it, linear)
+        snes.setConvergenceTest(converged)
+        snes.solve(None, x)
     result.iterations = snes.getIterationNumber()
     result.converged = snes.getConvergedReason() > 0 and state["nonfinite"] is None
     result.reason = ("residual at its round-off floor" if state.get("floor")
