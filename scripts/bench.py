@@ -155,10 +155,8 @@ def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict
     x.set(0.0)
     A = problem.create_matrix()
     ksp = PETSc.KSP().create(problem.comm)
-    if solver == "mumps":
-        ksp.setType("preonly")
-        ksp.getPC().setType("lu")
-        ksp.getPC().setFactorSolverType("mumps")
+    if solver == "mumps":  # what a static Newton step uses
+        newton.lu_mumps(ksp, newton.SYMMETRIC_DIRECT)
     timings = []
     with newton.linear_options("bench_", "iterative" if solver == "iterative" else "direct"):
         if solver == "iterative":  # the scene's [solver] linear = "iterative"

@@ -6,7 +6,7 @@ Only the problem protocol of :class:`fenics_kl.models.problem.ShellProblem` is u
 
 Every SNES here has its own options prefix: ``-newton_snes_rtol 1e-12`` or
 ``-newton_snes_linesearch_type bt`` target it. The default is a full Newton step
-(``newtonls`` with the ``basic`` line search) and a MUMPS LU of the tangent.
+(``newtonls`` with the ``basic`` line search) and a MUMPS LDL^T of the (symmetric) tangent.
 """
 
 from __future__ import annotations
@@ -65,6 +65,12 @@ ITERATIVE = {"ksp_type": "gmres", "ksp_gmres_restart": 100, "ksp_rtol": 1e-8,
              "sub_pc_factor_levels": 1}
 
 
+#: the direct solve of a Newton step: the tangent is the Hessian of the total potential
+#: (symmetric, possibly indefinite), so MUMPS's symmetric LDL^T: less work and memory than LU,
+#: and it scales better over ranks (``scripts/bench.py``)
+SYMMETRIC_DIRECT = PETSc.PC.Type.CHOLESKY
+
+
 @contextmanager
 def linear_options(options_prefix: str, linear: str = "direct"):
     """With ``linear = "iterative"``, the :data:`ITERATIVE` options under ``options_prefix``
@@ -90,9 +96,10 @@ def configure_snes(
     stol: float,
     max_it: int,
     linear: str = "direct",
+    factorisation: str = PETSc.PC.Type.LU,
 ) -> None:
-    """Newton line search (basic), MUMPS LU (``linear = "direct"``) or :data:`ITERATIVE`,
-    tolerances; then the prefixed options."""
+    """Newton line search (basic), a MUMPS ``factorisation`` (``linear = "direct"``) or
+    :data:`ITERATIVE`, tolerances; then the prefixed options."""
     snes.setOptionsPrefix(options_prefix)
     snes.setType(PETSc.SNES.Type.NEWTONLS)
     options = PETSc.Options()
@@ -101,7 +108,7 @@ def configure_snes(
     snes.setTolerances(atol=atol, rtol=rtol, stol=stol, max_it=max_it)
     snes.setMaxFunctionEvaluations(max(10000, 10 * max_it))
     if linear == "direct":
-        lu_mumps(snes.getKSP())
+        lu_mumps(snes.getKSP(), factorisation)
     snes.getKSP().setErrorIfNotConverged(False)
     snes.setFromOptions()
 
@@ -132,7 +139,8 @@ def solve(
     0 (relative test only). ``monitor(k, |R_k|, |du_k . R_{k-1}|)`` is called per iteration.
     A NaN/Inf residual stops the solve at once: ``converged=False`` with a reason saying so,
     or :class:`NonFiniteResidualError` when ``raise_on_nonfinite``. ``linear``: the tangent
-    solve, ``"direct"`` (MUMPS LU) or ``"iterative"`` (:data:`ITERATIVE`).
+    solve, ``"direct"`` (MUMPS LDL^T, :data:`SYMMETRIC_DIRECT`) or ``"iterative"``
+    (:data:`ITERATIVE`).
 
     Thin shells have a residual round-off floor (about machine epsilon times the condition
     number times the force scale; the Green–Lagrange strain ``(a - A)/2`` alone carries an
@@ -200,7 +208,7 @@ def solve(
     snes.setJacobian(jacobian, A)
     snes.setMonitor(record)
     with linear_options(options_prefix, linear):
-        configure_snes(snes, options_prefix, atol, rtol, stol, max_it, linear)
+        configure_snes(snes, options_prefix, atol, rtol, stol, max_it, linear, SYMMETRIC_DIRECT)
         snes.setConvergenceTest(converged)
         snes.solve(None, x)
     result.iterations = snes.getIterationNumber()
