@@ -291,7 +291,7 @@ def run_path(run: Run) -> bool:
     )
     for stable in points:
         point = stable.point
-        found = len(run.summary["limit_points"]) + len(run.summary.get("bifurcations", []))
+        known = _critical_count(run)
         for critical in stable.critical:
             entry = _critical_point(run, critical, point.step)
             run.summary["limit_points"].append(entry)
@@ -313,8 +313,7 @@ def run_path(run: Run) -> bool:
         run.record(point.step, point.x, point.load, point.iterations, extra, frequencies,
                    point.ds, modes, checkpoint=False)
         pending = (point, stable.state.negative if stable.state is not None else None)
-        found = found < len(run.summary["limit_points"]) + len(run.summary.get("bifurcations", []))
-        if checkpoints.due(found):
+        if checkpoints.due(critical=_critical_count(run) > known):
             _checkpoint(run, pending, key)
             pending = None
         if control["stop_at_limit"] and any(c.kind == "limit" for c in stable.critical):
@@ -451,16 +450,21 @@ class Checkpoints:
     Rows are written at every point whatever this says; a resume recomputes at most the
     steps since the last checkpoint (they reproduce the same rows)."""
 
-    def __init__(self, comm: MPI.Comm):
-        self.comm, self.last = comm, None
+    def __init__(self, comm: MPI.Comm, clock=time.perf_counter):
+        self.comm, self.clock, self.last = comm, clock, None
 
     def due(self, critical: bool) -> bool:
-        now = time.perf_counter()
+        now = self.clock()
         due = self.last is None or critical or now - self.last >= CHECKPOINT_SECONDS
         due = self.comm.bcast(due, root=0)
         if due:
             self.last = now
         return due
+
+
+def _critical_count(run: Run) -> int:
+    """Critical points found so far (limit points and harmonic bifurcations)."""
+    return len(run.summary["limit_points"]) + len(run.summary.get("bifurcations", []))
 
 
 def _checkpoint(run: Run, pending, key: str) -> None:

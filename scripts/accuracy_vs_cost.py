@@ -408,18 +408,22 @@ LIMITS = {
         "mean normal moment times kink, differentiated twice on both cells). Paid once per "
         "(degree, effects) combination, then cached. {quadrature}"),
     "surface_newton_iteration_s": (
-        "With MUMPS the time grows as DOFs^{mumps_exponent:.2f} between the two largest "
-        "meshes: the fill-in of the LU factorisation (assembly grows linearly). The iterative "
-        "option's iteration count grows with the mesh (`surface_iterative`): ILU(1) "
-        "subdomain solves do not remove the h^-4 growth of the bending operator's condition "
-        "number, and GAMG's aggregation does not fit it either."),
+        "With MUMPS (LDL^T, the Newton default) the time grows as DOFs^{mumps_exponent:.2f} "
+        "between the two largest meshes: the fill-in of the factorisation (assembly grows "
+        "linearly). The iterative option's iteration count grows with the mesh and the ranks "
+        "(`surface_iterative`): incomplete factorisations of each rank's block do not remove "
+        "the h^-4 growth of the bending operator's condition number, and GAMG's aggregation "
+        "does not fit it either."),
     "surface_bytes_per_dof": (
-        "The MUMPS factors (fill-in), the tangent's sparsity (a P2 vector field with "
-        "interior-facet couplings) and the PETSc/dolfinx copies of the mesh data."),
+        "The tangent's sparsity (a P2 vector field with interior-facet couplings: a DOF "
+        "couples to the DOFs of the neighbouring cells), MUMPS's factors and the "
+        "PETSc/dolfinx copies of the mesh data; with the iterative option the matrix alone "
+        "takes about as much up to 10^5 DOFs."),
     "mpi2_speedup": (
-        "Two ranks on the two cores of a machine shared with other jobs: whatever the other "
-        "jobs take is lost to the second rank; MUMPS's factorisation and the interior-facet "
-        "assembly with shared-facet ghosts add communication."),
+        "Two ranks on the machine's two cores. MUMPS's LDL^T gains most on the largest mesh, "
+        "where the factorisation dominates; on smaller meshes its analysis phase, the "
+        "interior-facet assembly with shared-facet ghosts and the communication weigh more. "
+        "The iterative option's block-Jacobi preconditioner weakens with the partition."),
 }
 
 
@@ -440,8 +444,10 @@ def budget_lines(bench: dict, rows: list[dict], quadrature: dict | None) -> list
         bound, kind = BUDGETS.get(key, (None, None))
         met = ""
         if bound is not None:
-            best = max(leaves(value))
-            met = "yes" if (best <= bound if kind == "max" else best >= bound) else "no"
+            values = leaves(value)
+            passed = sum(v <= bound if kind == "max" else v >= bound for v in values)
+            met = ("yes" if passed == len(values) else "no" if passed == 0
+                   else f"{passed} of {len(values)}")
         budget = "" if bound is None else ("&le; " if kind == "max" else "&ge; ") + f"{bound:g}"
         limit = LIMITS.get(key, "").format(**facts)
         lines.append(f"| `{key}` | {format_value(value)} | {budget} | {met} | {limit} |")

@@ -1,6 +1,7 @@
 """Performance budgets of fenics-kl, measured (issue 8), written to ``DIR/bench.json``.
 
     scripts/debian-run python3 scripts/bench.py --out DIR [--max-dofs N]
+        [--only cap jit surface effects] [--merge]
 
 Keys of bench.json (all measured by this script):
 
@@ -176,6 +177,7 @@ def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict
         "dofs": problem.size,
         "seconds": problem.comm.allreduce(timings[-1], op=MPI.MAX),
         "converged": ksp.getConvergedReason() > 0,
+        "reason": ksp.getConvergedReason(),  # PETSc KSPConvergedReason
         "krylov_iterations": ksp.getIterationNumber(),
         "peak_bytes": problem.comm.allreduce(peak),  # all ranks of this fresh process
     }
@@ -321,7 +323,11 @@ def main() -> int:
     parser.add_argument("--max-dofs", type=int, default=110_000)
     parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     parser.add_argument("--effects-only", action="store_true",
-                        help="measure effects_off_saving only")
+                        help="measure effects_off_saving only (--only effects)")
+    parser.add_argument("--only", nargs="+", choices=("cap", "jit", "surface", "effects"),
+                        help="measure these groups of keys only")
+    parser.add_argument("--merge", action="store_true",
+                        help="update the keys measured in an existing DIR/bench.json")
     args = parser.parse_args()
     if args.child:  # one configuration, possibly under mpirun
         from mpi4py import MPI
@@ -332,11 +338,22 @@ def main() -> int:
             print("BENCH " + json.dumps(result))
         return 0
 
-    if args.effects_only:
-        return write({"effects_off_saving": effects_budget()}, args.out)
-    bench = cap_budget()
-    bench.update(cold_jit())
-    sizes = surface_sizes(args.max_dofs)
+    groups = {"cap": cap_budget, "jit": cold_jit, "surface": lambda: surface_budget(args.max_dofs),
+              "effects": lambda: {"effects_off_saving": effects_budget()}}
+    chosen = args.only or (["effects"] if args.effects_only else list(groups))
+    bench = {}
+    if args.merge and args.out and (args.out / "bench.json").exists():
+        bench = json.loads((args.out / "bench.json").read_text())
+    for name in chosen:
+        bench.update(groups[name]())
+    return write(bench, args.out)
+
+
+def surface_budget(max_dofs: int) -> dict:
+    """Newton iteration time, memory per DOF, iterative convergence and the 2-rank speed-up
+    of the clamped plate, per DOF count and solver."""
+    bench = {}
+    sizes = surface_sizes(max_dofs)
     runs = {(ranks, n, solver): surface_run(ranks, n, solver)
             for ranks in (1, 2) for n in sizes for solver in ("mumps", "iterative")}
 
@@ -354,15 +371,15 @@ def main() -> int:
         for ranks, n, solver in runs if n != sizes[0] and (ranks, sizes[0], solver) in runs
     }
     bench["surface_iterative"] = {label(*k): {"converged": v["converged"],
-                                              "iterations": v["krylov_iterations"]}
+                                              "iterations": v["krylov_iterations"],
+                                              "reason": v["reason"]}
                                   for k, v in runs.items() if k[2] == "iterative"}
     bench["mpi2_speedup"] = {
         solver: {f"{runs[(1, n, solver)]['dofs']} dofs":
                  runs[(1, n, solver)]["seconds"] / runs[(2, n, solver)]["seconds"] for n in sizes}
         for solver in ("mumps", "iterative")
     }
-    bench["effects_off_saving"] = effects_budget()
-    return write(bench, args.out)
+    return bench
 
 
 def write(bench: dict, out: Path | None) -> int:

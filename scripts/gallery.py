@@ -53,10 +53,32 @@ def limits(summary: dict) -> list[float]:
     return [p["load"] for p in summary.get("limit_points", []) if p["kind"] == "limit"]
 
 
+def first_bifurcation(data: dict, summary: dict) -> list[tuple[str, float | None, float | None]]:
+    """A cap's first non-axisymmetric bifurcation (p / p_cl and n) against Huang (1964)."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from harmonic_table import HUANG
+
+    published = HUANG.get(round(data["geometry"]["lambda"]), (None, None))
+    found = min(summary.get("bifurcations", []), key=lambda b: b["load"], default=None)
+    return [("first bifurcation p / p_cl (Huang 1964)", published[0],
+             found["load_over_p_cl"] if found else None),
+            ("its wave number n", published[1], found["n"] if found else None)]
+
+
 def comparisons(name: str, data: dict, summary: dict, rows: list[dict]
                 ) -> list[tuple[str, float | None, float | None]]:
     """``(quantity, reference, computed)`` rows for a scene (reference None: none known)."""
     probes = summary.get("probes", {})
+    if name.startswith(("cap-harmonics-", "cap-3d-")):
+        return first_bifurcation(data, summary)
+    if name == "elastica-branch":
+        m, L = data["material"], data["geometry"]["L"]
+        width = data["geometry"]["b"]
+        euler = math.pi**2 * m["E"] * m["thickness"] ** 3 / 12 * width / (4 * L**2)
+        found = [p["load"] for p in summary.get("limit_points", [])
+                 if p["kind"] == "bifurcation"]
+        return [("bifurcation load P_cr = pi^2 E I / (4 L^2) [N]", euler,
+                 found[0] if found else None)]
     if name in CAPS or name.startswith("cap-lambda"):
         p_cl = classical_pressure(data)
         found = [load / p_cl for load in limits(summary)]

@@ -61,3 +61,19 @@ def test_resume_without_state_is_a_clear_error(tmp_path):
                        check=False)
     assert result.returncode == 1 and "no saved path state" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_checkpoints_at_the_start_at_critical_points_and_once_a_second():
+    from mpi4py import MPI
+
+    from fenics_kl import analyses
+
+    assert analyses.CHECKPOINT_SECONDS == 1.0  # the interval the steps below are timed for
+    clock = [100.0]
+    checkpoints = analyses.Checkpoints(MPI.COMM_WORLD, clock=lambda: clock[0])
+    due = []
+    for advance, critical in [(0, False), (0.3, False), (0.3, True), (0.5, False), (0.6, False),
+                              (0.2, False)]:
+        clock[0] += advance
+        due.append(checkpoints.due(critical))
+    assert due == [True, False, True, False, True, False]

@@ -238,7 +238,7 @@ def test_square_plate_linear_range(condition, reference):
 
 
 def test_iterative_linear_solver_gives_the_direct_solution():
-    """``[solver] linear = "iterative"`` (GMRES + additive Schwarz/ILU(1)) reaches the same
+    """``[solver] linear = "iterative"`` (GMRES + block Jacobi/ICC(2)) reaches the same
     Newton solution as MUMPS: the clamped plate of the test above, to the Krylov tolerance."""
     from fenics_kl.solvers import newton
 

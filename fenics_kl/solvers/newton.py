@@ -57,12 +57,14 @@ def lu_mumps(ksp: PETSc.KSP, factorisation: str = PETSc.PC.Type.LU) -> None:
     pc.setFactorSolverType("mumps")
 
 
-#: ``linear = "iterative"``: GMRES with overlapping additive Schwarz and ILU(1) subdomain
-#: solves (PETSc options, so ``-newton_ksp_*``, ``-newton_sub_pc_*`` still override them).
-#: GAMG's smoothed aggregation is no preconditioner for the bending (fourth-order) operator.
+#: ``linear = "iterative"``: GMRES with block Jacobi and an incomplete Cholesky ICC(2) of
+#: each rank's block (PETSc options, so ``-newton_ksp_*``, ``-newton_sub_pc_*`` still
+#: override them). In a trial on the clamped plate it needed fewer iterations than additive
+#: Schwarz with ILU(1) or GAMG (smoothed aggregation does not fit the bending operator);
+#: none of them converges reliably on several ranks (``scripts/bench.py``).
 ITERATIVE = {"ksp_type": "gmres", "ksp_gmres_restart": 100, "ksp_rtol": 1e-8,
-             "ksp_max_it": 2000, "pc_type": "asm", "pc_asm_overlap": 1, "sub_pc_type": "ilu",
-             "sub_pc_factor_levels": 1}
+             "ksp_max_it": 2000, "pc_type": "bjacobi", "sub_pc_type": "icc",
+             "sub_pc_factor_levels": 2}
 
 
 #: the direct solve of a Newton step: the tangent is the Hessian of the total potential
