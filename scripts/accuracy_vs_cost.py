@@ -481,8 +481,9 @@ def write_document(rows: list[dict], bench: dict | None, commands: list[str], pa
              "", "The runs that produced this page (in this order, one `study.csv`), then "
              "`scripts/bench.py --out DIR` for the budgets:", "",
              *[f"    scripts/debian-run python3 {c}" for c in commands], "", machine(rows), "",
-             "The full sweep (every problem, p = 2, 3, 4 where listed, every mesh, cold "
-             "compilations; every cold surface compilation takes minutes):", "",
+             "To measure everything again (the full sweep: every problem, p = 2, 3, 4 where "
+             "listed, every mesh, cold compilations; `bench.py --only GROUP --merge` "
+             "re-measures some keys of an existing bench.json):", "",
              "    scripts/debian-run python3 scripts/bench.py --out results/bench",
              "    scripts/debian-run python3 scripts/accuracy_vs_cost.py --out results/study "
              "--cold --bench results/bench/bench.json --docs", "",

@@ -16,7 +16,8 @@ Keys of bench.json (all measured by this script):
   tangent (P2, clamped plate) in an empty FFCx cache; ``surface_jit_cold_load_and_energy_s``
   then the load derivative and the energy (compiled when first used).
 * ``surface_newton_iteration_s`` and ``surface_bytes_per_dof``: per DOF count (square clamped
-  plate, P2), one Newton iteration (residual + tangent assembly + linear solve) with MUMPS
+  plate, P2), one Newton iteration (residual + tangent assembly + linear solve; for MUMPS the
+  fastest of 3 after a first) with MUMPS
   and with the iterative option (``[solver] linear = "iterative"``,
   ``fenics_kl.solvers.newton.ITERATIVE``), each in a fresh process under 1 and 2 ranks;
   memory per DOF is the growth of the peak resident memory (all ranks) from the smallest
@@ -163,7 +164,9 @@ def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict
         if solver == "iterative":  # the scene's [solver] linear = "iterative"
             ksp.setOptionsPrefix("bench_")
             ksp.setFromOptions()
-        for _ in range(2):  # the second iteration is timed (first touches every page)
+        # the first iteration touches every page; then the fastest of 3 (MUMPS) or 1 (the
+        # slow iterative runs) timed iterations, the least disturbed on a shared machine
+        for _ in range(4 if solver == "mumps" else 2):
             problem.comm.barrier()
             start = time.perf_counter()
             problem.residual(x, 1.0, b)
@@ -175,7 +178,7 @@ def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # ru_maxrss is in kB
     return {
         "dofs": problem.size,
-        "seconds": problem.comm.allreduce(timings[-1], op=MPI.MAX),
+        "seconds": min(problem.comm.allreduce(t, op=MPI.MAX) for t in timings[1:]),
         "converged": ksp.getConvergedReason() > 0,
         "reason": ksp.getConvergedReason(),  # PETSc KSPConvergedReason
         "krylov_iterations": ksp.getIterationNumber(),
