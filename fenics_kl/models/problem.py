@@ -2,7 +2,7 @@
 
 :class:`ShellProblem` compiles, once, the residual ``dPi/du`` of the total potential
 ``Pi = U(u) + load * P(u)``, its consistent tangent (UFL's derivative: no hand-derived
-tangent, seed section 9), and the load derivative ``dR/dload = dP/du``. The solvers in
+tangent, seed section 9), and on demand the load derivative ``dR/dload = dP/du``. The solvers in
 ``fenics_kl.solvers`` only see the methods documented here (the problem protocol): residual,
 jacobian, load derivative, inner product and norm on PETSc vectors, like pacopy's problems.
 """
@@ -57,7 +57,8 @@ def with_quadrature_degree(form: ufl.Form, degree: int) -> ufl.Form:
 
 
 class ShellProblem:
-    """Compiled residual, tangent and load derivative of a :class:`ShellModel`."""
+    """Compiled residual and tangent of a :class:`ShellModel`; the load derivative and the
+    energy are compiled when first used."""
 
     def __init__(self, model: ShellModel):
         self.model = model
