@@ -17,11 +17,10 @@ Keys of bench.json (all measured by this script):
   then the load derivative and the energy (compiled when first used).
 * ``surface_newton_iteration_s`` and ``surface_bytes_per_dof``: per DOF count (square clamped
   plate, P2), one Newton iteration (residual + tangent assembly + linear solve; for MUMPS the
-  fastest of 3 after a first) with MUMPS
-  and with the iterative option (``[solver] linear = "iterative"``,
-  ``fenics_kl.solvers.newton.ITERATIVE``), each in a fresh process under 1 and 2 ranks;
-  memory per DOF is the growth of the peak resident memory (all ranks) from the smallest
-  mesh, per added DOF.
+  fastest of 3 after a first) with MUMPS LDL^T and with the iterative option (``[solver]
+  linear = "iterative"``, ``fenics_kl.solvers.newton.ITERATIVE``), each in a fresh process
+  under 1 and 2 ranks; memory per DOF is the growth of the peak resident memory (all ranks)
+  from the smallest mesh, per added DOF.
 * ``mpi2_speedup``: time per Newton iteration on 1 rank / on 2 ranks, per solver and DOF count.
 * ``effects_off_saving``: what leaving a term out saves, per effect, on the same mesh: the
   residual + tangent assembly (the per-iteration cost the terms change) of a surface scene

@@ -111,7 +111,7 @@ def read_meridian(path: Path) -> dict[str, dict]:
             if None in row or None in row.values():  # not a complete row
                 continue
             label = row["label"]
-            if label != previous or label not in states:
+            if label != previous:
                 states.pop(label, None)
                 states[label] = {"step": int(row["step"]), "load": float(row["load"]),
                                  **{c: [] for c in COLUMNS[3:]}}

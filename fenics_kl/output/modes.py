@@ -20,8 +20,9 @@ from petsc4py import PETSc
 REVOLUTION_KINDS = ("spherical_cap", "circular_plate")
 
 
-def _nodes_and_components(V, mode: PETSc.Vec) -> tuple[np.ndarray, np.ndarray]:
-    """Owned node coordinates and the mode's cylindrical components there, on every rank."""
+def _nodes_and_components(V, mode: PETSc.Vec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Radius and angle of every owned node and the mode's cylindrical components there,
+    gathered on every rank."""
     owned = V.dofmap.index_map.size_local
     bs = V.dofmap.index_map_bs
     x = V.tabulate_dof_coordinates()[:owned]
@@ -30,9 +31,8 @@ def _nodes_and_components(V, mode: PETSc.Vec) -> tuple[np.ndarray, np.ndarray]:
     c, s = np.cos(theta), np.sin(theta)
     cylindrical = np.column_stack([c * u[:, 0] + s * u[:, 1], -s * u[:, 0] + c * u[:, 1], u[:, 2]])
     comm = V.mesh.comm
-    gathered = comm.allgather((x, cylindrical))
-    return (np.concatenate([g[0] for g in gathered]),
-            np.concatenate([g[1] for g in gathered]))
+    gathered = comm.allgather((np.hypot(x[:, 0], x[:, 1]), theta, cylindrical))
+    return tuple(np.concatenate([g[i] for g in gathered]) for i in range(3))
 
 
 def harmonic_amplitudes(theta: np.ndarray, values: np.ndarray, n_max: int) -> np.ndarray:
@@ -50,9 +50,7 @@ def harmonic_amplitudes(theta: np.ndarray, values: np.ndarray, n_max: int) -> np
 def circumferential_wave_number(V, mode: PETSc.Vec, n_max: int = 16, bands: int = 8) -> int:
     """The wave number ``n`` of ``mode`` (a vector of the displacement space ``V``) about the z
     axis (see the module docstring). Collective."""
-    x, components = _nodes_and_components(V, mode)
-    r = np.hypot(x[:, 0], x[:, 1])
-    theta = np.arctan2(x[:, 1], x[:, 0])
+    r, theta, components = _nodes_and_components(V, mode)
     edges = np.linspace(0.0, r.max() * (1 + 1e-12), bands + 1)
     best, best_size = 0, -1.0
     for lo, hi in itertools.pairwise(edges):

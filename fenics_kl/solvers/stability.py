@@ -414,8 +414,8 @@ def locate_critical(
         best, value = (a, value_a) if abs(value_a) <= abs(value_b) else (b, value_b)
         _, mode = monitor.crossing(best.x, best.load, index)
         load = a.load + value_a / (value_a - value_b) * (b.load - a.load)
-    assert best is not None
-    if not interpolated:
+    else:
+        assert best is not None
         load = best.load
     ratio = monitor.work_ratio(best.x, best.load, mode)
     return CriticalPoint(
