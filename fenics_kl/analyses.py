@@ -277,13 +277,15 @@ def run_path(run: Run) -> bool:
     )
     x0 = problem.create_vector()
     x0.set(0.0)
-    continuation = Continuation(problem, x0, 0.0, settings)
+    watched = run.inertia or run.frequencies > 0
+    # the monitor reads the inertia from the factorisation the path computed at each state
+    tangent = run.stability().tangent_solver if watched else None
+    continuation = Continuation(problem, x0, 0.0, settings, tangent=tangent)
     key = scene_hash(scene.raw)
     resume = _resume(run, key) if run.resume else None
     tracker = _harmonic_tracker(run, continuation, resume) if run.harmonics is not None else None
     stopped, pending = None, None
     checkpoints = Checkpoints(run.comm)
-    watched = run.inertia or run.frequencies > 0
     points = (
         follow(continuation, run.stability(), locate=run.inertia, resume=resume,
                switch_branch=run.switch_branch) if watched

@@ -163,3 +163,62 @@ def test_branch_switch_follows_the_secondary_path():
     # the supercritical secondary path is stable (no negative eigenvalue) up to the limit load
     top = int(np.argmax(np.diff(loads) < 0))
     assert top > 3 and all(p.state.negative == 0 for p in branch[:top])
+
+
+class _CountingTruss(TwoBarTruss):
+    """The truss, recording the state of every tangent assembly."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.assembled: list[tuple[float, float, float]] = []
+
+    def jacobian(self, x, load, A):
+        self.assembled.append((*x.getArray(readonly=True), load))
+        super().jacobian(x, load, A)
+
+
+def test_one_assembly_and_factorisation_per_state():
+    """Continuation and stability monitor share the tangent: no state is assembled twice,
+    and a step costs its Newton iterations plus one (the converged point's tangent, inertia
+    and chord step), the first corrector iteration reusing the factorisation of its start."""
+    truss = _CountingTruss()
+    c = continuation.Continuation(truss, start(truss), 0.0, settings())
+    monitor = stability.StabilityMonitor(truss, nev=2, frequencies=False, tangent=c.tangent)
+    points = list(stability.follow(c, monitor, locate=False))
+    assert len(truss.assembled) == len(set(truss.assembled))
+    assert c.tangent.assemblies == c.tangent.factorisations == len(truss.assembled)
+    steps = points[1:]
+    # each step: iterations - 1 Newton tangents (the first is the chord) + 1 at the end
+    assert len(truss.assembled) == 1 + sum(p.point.iterations for p in steps)
+
+
+def _bordered_dense(system) -> np.ndarray:
+    K = system.tangent.K.convert("dense").getDenseArray()
+    q = system.q.getArray(readonly=True)
+    g = system.g.getArray(readonly=True)
+    border = np.block([[K, q[:, None]], [system.sigma * g[None, :],
+                                         np.array([[system.sigma * system.row_load]])]])
+    return border
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e-7, 1e-3])
+def test_bordered_solve_at_and_near_a_limit_point(offset):
+    """Block elimination with refinement (or the bordered LU where K is singular) solves
+    the bordered system to round-off, at distances 0, 1e-7 and 1e-3 from the upper limit
+    point, where K_ww = 0 exactly (closed form), against a dense solve."""
+    truss = TwoBarTruss()
+    w_limit, p_limit = truss.limit_points()[0]
+    system = continuation.BorderedSystem(truss, continuation.Tangent(truss))
+    x = start(truss)
+    x.setArray([w_limit + offset, 0.0])
+    system.linearise(x, p_limit)
+    row = truss.create_vector()
+    row.setArray([0.3, -0.2])
+    system.set_row(4.0, row, 0.7)
+    r, z = system.y.duplicate(), system.y.duplicate()
+    r.setArray([1.0, 2.0, -0.5])
+    system.solve(r, z)
+    dense = _bordered_dense(system)
+    expected = np.linalg.solve(dense, r.getArray())
+    np.testing.assert_allclose(z.getArray(), expected, rtol=1e-9,
+                               atol=1e-12 * np.abs(expected).max())

@@ -45,6 +45,7 @@ class ShellModel:
     point_loads: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     # (local dof indices, values per unit primary load): concentrated forces on vertices
     probes: list = field(default_factory=list)  # fenics_kl.output.probes.Probe
+    linear: bool = False  # the potential is quadratic in u: one Newton step is exact
 
 
 def with_quadrature_degree(form: ufl.Form, degree: int) -> ufl.Form:
@@ -84,6 +85,11 @@ class ShellProblem:
         self._tangent = self._compile(tangent)
         self.jit_time = time.perf_counter() - start  # residual and tangent; the rest on demand
         self.bcs = model.dirichlet
+        self.linear = model.linear
+        #: every constraint prescribes zero (all models build them so): the states the solvers
+        #: produce are zero there, and the lifting ``-K (g - x)`` of the residual vanishes
+        self.homogeneous = all(
+            hasattr(bc.g, "value") and not np.any(np.asarray(bc.g.value)) for bc in self.bcs)
         self._point = self._point_load_vector()
 
     def _compile(self, form: ufl.Form) -> fem.Form:
@@ -134,7 +140,8 @@ class ShellProblem:
         with b.localForm() as local:
             local.set(0.0)
         fem_petsc.assemble_vector(b, self._residual)
-        fem_petsc.apply_lifting(b, [self._tangent], bcs=[self.bcs], x0=[x], alpha=-1.0)
+        if not self.homogeneous:
+            fem_petsc.apply_lifting(b, [self._tangent], bcs=[self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         if self._point is not None:
             b.axpy(load, self._point)

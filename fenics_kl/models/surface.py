@@ -34,7 +34,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fenics_kl.geometry.surfaces import Distortion, SurfaceMesh, generate
-from fenics_kl.models.assembly import assemble_model
+from fenics_kl.models.assembly import assemble_model, quadrature_degree
 from fenics_kl.models.base import BoundaryConditions, EdgeSet, SurfaceFrame
 from fenics_kl.models.problem import ShellModel
 from fenics_kl.scene import SceneError
@@ -170,12 +170,12 @@ def build_surface_discretisation(
 ) -> SurfaceDiscretisation:
     """Displacement space P_p (3 components) and the exact reference field ``X`` in it.
 
-    The quadrature degree (default 2p) is attached to every measure of the discretisation as
+    The quadrature degree (default 2p - 2, see ``assembly.quadrature_degree``) is attached to every measure of the discretisation as
     integral metadata: FFCx 0.9 ignores ``form_compiler_options["quadrature_degree"]`` and
     would otherwise estimate about 14 for these energies (53 points per triangle).
     """
     msh = surface.mesh
-    quadrature_degree = int(quadrature_degree or 2 * degree)
+    quadrature_degree = int(quadrature_degree or max(2 * degree - 2, 2))
     metadata = {"quadrature_degree": quadrature_degree}
     start = time.perf_counter()
     element = basix.ufl.element("Lagrange", msh.basix_cell(), degree, shape=(3,))
@@ -318,8 +318,7 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
                 f"{scene.path}: boundary.{name}: not a boundary of the mesh; its boundaries are "
                 f"{', '.join(surface.boundaries)}"
             )
-    quadrature_degree = mesh_options["quadrature_degree"] or 2 * degree
-    disc = build_surface_discretisation(surface, degree, quadrature_degree)
+    disc = build_surface_discretisation(surface, degree, quadrature_degree(scene))
     # boundaries with line loads or edge moments, tagged LINE_TAG + i (line loads first, so a
     # scene without moments keeps its tags and compiled forms)
     edge_loads = scene.loads.get("line", []) + scene.loads.get("moment", [])

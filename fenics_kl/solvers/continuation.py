@@ -8,9 +8,16 @@ Every corrector is one PETSc SNES solve of the augmented system in ``y = (u, loa
     [ R(u, load)        ]            [ K          dR/dload ]
     [ sigma c(u, load)  ] = 0,  J =  [ sigma dc/du  sigma dc/dload ]
 
-assembled as one AIJ matrix (the tangent ``K`` plus a border column and a constraint row) and
-factorised by MUMPS LU, so it stays regular exactly at limit points where ``K`` is singular.
-In parallel the load unknown is the last global row, owned by the last rank.
+whose linear solves never assemble ``J``: the tangent ``K`` is assembled and factorised once
+per state by MUMPS LDL^T (:class:`fenics_kl.solvers.linear.Tangent`, shared with the stability
+monitor, which reads the inertia from the same factorisation), and ``J z = r`` is solved by
+block elimination with one step of iterative refinement (:class:`BorderedSystem`), which stays
+accurate next to the singular ``K`` of a limit point; where MUMPS reports null pivots the
+bordered matrix is assembled and factorised by LU instead. The first corrector iteration uses
+the factorised tangent of the point the step starts from (a chord step: that factorisation
+exists already for the point's tangent and inertia), the others Newton's. So a step costs its
+Newton iterations plus one assembly and factorisation. In parallel the load unknown is the
+last global row, owned by the last rank.
 
 Constraints ``c`` (all dimensionless, scaled by ``sigma = load_scale |dR/dload|_0`` to force
 level, so one absolute tolerance serves both blocks):
@@ -32,10 +39,10 @@ step before (:func:`predicted_curvature`). Near a tight fold (a near-bifurcation
 critical mode does almost no work on the load) the curvature grows several-fold per step;
 extrapolating it shrinks the steps in time. A failed corrector halves the step (``cutback``).
 
-The predictor is the unit tangent (``K t_u + dR/dload t_l = 0``, solved with the same bordered
-matrix, the last row the chord of the step just taken), its sign fixed by a positive scaled
-inner product with that chord, so the direction stays continuous through limit points and
-sharp turns. A converged
+The predictor is the unit tangent (``K t_u + dR/dload t_l = 0``: ``(-K^{-1} dR/dload, 1)``
+normalised, from the factorisation at the converged point), its sign fixed by a positive
+scaled inner product with the chord of the step just taken, so the direction stays continuous
+through limit points and sharp turns. A converged
 corrector that went backwards (negative inner product of the step with the predictor) is
 rejected as a failure.
 
@@ -61,6 +68,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from fenics_kl.solvers import newton
+from fenics_kl.solvers.linear import Tangent
 
 
 @dataclass
@@ -90,6 +98,9 @@ class ContinuationSettings:
     probe_target: float | None = None  # stop at the first step past it
     control: PETSc.Vec | None = None  # displacement control: ds is an increment of c . u
     options_prefix: str = "continuation_"
+    #: first corrector iteration with the factorised tangent of the point the step leaves
+    #: (a chord step, one assembly and factorisation fewer per step), then Newton
+    chord: bool = True
 
 
 @dataclass
@@ -182,56 +193,49 @@ class _FixedLoad(_Constraint):
 
 
 class BorderedSystem:
-    """The augmented AIJ matrix and vectors for ``(u, load)``; load on the last rank."""
+    """The augmented unknown ``y = (u, load)`` (load on the last rank) and the solve of the
+    bordered system ``[[K, q], [sigma g^T, sigma gamma]] z = r`` on the factorised tangent.
 
-    def __init__(self, problem):
-        self.problem = problem
+    :meth:`linearise` takes ``K``, ``q = dR/dload`` and ``b = K^{-1} q`` at a state (one
+    assembly and one LDL^T factorisation, shared through the :class:`Tangent`); :meth:`solve`
+    is block elimination (``K a = r_u``, ``z_l = (r_l - sigma g.a) / (sigma (gamma - g.b))``,
+    ``z_u = a - b z_l``) followed by one step of iterative refinement on the bordered residual,
+    which restores the accuracy block elimination loses when ``K`` is nearly singular (at and
+    near limit points; Govaerts & Pryce 1993). Where the refined residual is still not small,
+    or MUMPS found null pivots, the bordered matrix itself is assembled and factorised by LU
+    (:class:`BorderedMatrix`): exact at a singular ``K`` too.
+    """
+
+    #: relative residual of a refined block-elimination solve above which the bordered LU
+    #: solves instead
+    REFINED_RTOL = 1e-10
+
+    def __init__(self, problem, tangent: Tangent):
+        self.problem, self.tangent = problem, tangent
         self.comm = problem.comm
-        self.K = problem.create_matrix()
         self.q = problem.create_vector()  # dR/dload
+        self.b = problem.create_vector()  # K^{-1} q
         self.g = problem.create_vector()  # dc/du
         self.x = problem.create_vector()
         self.r = problem.create_vector()
+        self._u = [problem.create_vector() for _ in range(4)]  # work vectors
         rank, size = self.comm.rank, self.comm.size
         self.on_last = rank == size - 1
         self.n_local = self.q.getLocalSize()
         self.N = self.q.getSize()
-        self.rstart, self.rend = self.q.getOwnershipRange()
-        local = self.n_local + (1 if self.on_last else 0)
-        self.A = self._create_matrix(local)
-        self.y = PETSc.Vec().createMPI((local, self.N + 1), comm=self.comm)
-
-    def _create_matrix(self, local: int) -> PETSc.Mat:
-        problem = self.problem
-        x = problem.create_vector()
-        x.set(0.0)
-        problem.jacobian(x, 0.0, self.K)  # the sparsity of K
-        indptr, indices, _ = self.K.getValuesCSR()
-        astart = self.rstart
-        aend = self.rend + (1 if self.on_last else 0)
-        inside = np.concatenate([[0], np.cumsum((indices >= astart) & (indices < aend))])
-        counts = np.diff(indptr)
-        d_nnz = (inside[indptr[1:]] - inside[indptr[:-1]]).astype(PETSc.IntType)
-        o_nnz = (counts - d_nnz).astype(PETSc.IntType)
-        if self.on_last:  # border column in the diagonal block; the dense constraint row
-            d_nnz = np.append(d_nnz + 1, local)
-            o_nnz = np.append(o_nnz, self.N + 1 - local)
-        else:
-            o_nnz = o_nnz + 1
-        A = PETSc.Mat().create(comm=self.comm)
-        A.setSizes(((local, self.N + 1), (local, self.N + 1)))
-        A.setType(PETSc.Mat.Type.AIJ)
-        A.setPreallocationNNZ((d_nnz.astype(PETSc.IntType), o_nnz.astype(PETSc.IntType)))
-        A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
-        A.setUp()
-        return A
+        self.local = self.n_local + (1 if self.on_last else 0)
+        self.y = PETSc.Vec().createMPI((self.local, self.N + 1), comm=self.comm)
+        self.sigma, self.row_load = 1.0, 0.0
+        self._matrix: BorderedMatrix | None = None
+        self.fallbacks = 0  # solves done by the bordered LU
 
     # -- (u, load) <-> y ------------------------------------------------------------
-    def split(self, y: PETSc.Vec) -> tuple[PETSc.Vec, float]:
+    def split(self, y: PETSc.Vec, out: PETSc.Vec | None = None) -> tuple[PETSc.Vec, float]:
+        out = self.x if out is None else out
         array = y.getArray(readonly=True)
-        self.x.setArray(array[: self.n_local])
+        out.setArray(array[: self.n_local])
         load = float(array[self.n_local]) if self.on_last else 0.0
-        return self.x, self.comm.bcast(load, root=self.comm.size - 1)
+        return out, self.comm.bcast(load, root=self.comm.size - 1)
 
     def join(self, x: PETSc.Vec, load: float, y: PETSc.Vec) -> None:
         array = np.array(x.getArray(readonly=True))
@@ -239,29 +243,148 @@ class BorderedSystem:
             array = np.append(array, load)
         y.setArray(array)
 
-    def fill(self, sigma: float, row_u: PETSc.Vec, row_load: float) -> None:
-        """``A = [[K, q], [sigma row_u^T, sigma row_load]]`` from the current ``K``, ``q``."""
-        A = self.A
+    # -- the linear system ------------------------------------------------------------
+    def linearise(self, x: PETSc.Vec, load: float) -> None:
+        """``K``, ``q`` and ``b = K^{-1} q`` at ``(x, load)``."""
+        self.tangent.at(x, load)
+        self.problem.load_derivative(x, load, self.q)
+        self.tangent.solve(self.q, self.b)
+
+    def set_row(self, sigma: float, row_u: PETSc.Vec, row_load: float) -> None:
+        """The constraint row ``sigma (row_u, row_load)`` of the bordered matrix."""
+        if row_u is not self.g:
+            row_u.copy(self.g)
+        self.sigma, self.row_load = sigma, row_load
+
+    def _eliminate(self, r_u: PETSc.Vec, r_l: float, z_u: PETSc.Vec) -> float:
+        inner = self.problem.inner
+        self.tangent.solve(r_u, z_u)
+        denominator = self.sigma * (self.row_load - inner(self.g, self.b))
+        z_l = (r_l - self.sigma * inner(self.g, z_u)) / denominator
+        z_u.axpy(-z_l, self.b)
+        return z_l
+
+    def _residual(self, r_u, r_l, z_u, z_l, e_u) -> float:
+        """``e = r - J z``; returns ``e_l``."""
+        self.tangent.K.mult(z_u, e_u)
+        e_u.aypx(-1.0, r_u)
+        e_u.axpy(-z_l, self.q)
+        return r_l - self.sigma * (self.problem.inner(self.g, z_u) + self.row_load * z_l)
+
+    def solve(self, r: PETSc.Vec, z: PETSc.Vec) -> None:
+        """``z = J^{-1} r`` for the linearised bordered system (see the class docstring)."""
+        r_u, r_l = self.split(r, self._u[0])
+        z_u, e_u, d_u = self._u[1:]
+        z_l = 0.0
+        if self.tangent.null_pivots() == 0:
+            z_l = self._eliminate(r_u, r_l, z_u)
+            e_l = self._residual(r_u, r_l, z_u, z_l, e_u)
+            z_l += self._eliminate(e_u, e_l, d_u)
+            z_u.axpy(1.0, d_u)
+            e_l = self._residual(r_u, r_l, z_u, z_l, e_u)
+            size = math.hypot(self.problem.norm(r_u), r_l)
+            error = math.hypot(self.problem.norm(e_u), e_l)
+            if math.isfinite(error) and error <= self.REFINED_RTOL * size:
+                self.join(z_u, z_l, z)
+                return
+        self.fallbacks += 1
+        if self._matrix is None:
+            self._matrix = BorderedMatrix(self)
+        self._matrix.solve(r, z)
+
+    def tangent_direction(self) -> tuple[PETSc.Vec, float]:
+        """``(-b, 1)``: the null vector of ``[K, q]`` at the linearised state (not scaled)."""
+        t_u = self.b.copy()
+        t_u.scale(-1.0)
+        return t_u, 1.0
+
+
+class BorderedMatrix:
+    """The bordered matrix assembled as one AIJ matrix and factorised by MUMPS LU: the
+    fallback of :meth:`BorderedSystem.solve` next to a singular tangent."""
+
+    def __init__(self, system: BorderedSystem):
+        self.system = system
+        s = system
+        self.rstart, self.rend = s.q.getOwnershipRange()
+        indptr, indices, _ = s.tangent.K.getValuesCSR()
+        astart, aend = self.rstart, self.rend + (1 if s.on_last else 0)
+        inside = np.concatenate([[0], np.cumsum((indices >= astart) & (indices < aend))])
+        counts = np.diff(indptr)
+        d_nnz = (inside[indptr[1:]] - inside[indptr[:-1]]).astype(PETSc.IntType)
+        o_nnz = (counts - d_nnz).astype(PETSc.IntType)
+        if s.on_last:  # border column in the diagonal block; the dense constraint row
+            d_nnz = np.append(d_nnz + 1, s.local)
+            o_nnz = np.append(o_nnz, s.N + 1 - s.local)
+        else:
+            o_nnz = o_nnz + 1
+        A = PETSc.Mat().create(comm=s.comm)
+        A.setSizes(((s.local, s.N + 1), (s.local, s.N + 1)))
+        A.setType(PETSc.Mat.Type.AIJ)
+        A.setPreallocationNNZ((d_nnz.astype(PETSc.IntType), o_nnz.astype(PETSc.IntType)))
+        A.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
+        A.setUp()
+        self.A = A
+        self.ksp = PETSc.KSP().create(s.comm)
+        self.ksp.setOptionsPrefix("bordered_")
+        newton.lu_mumps(self.ksp)
+        self.ksp.setFromOptions()
+
+    def solve(self, r: PETSc.Vec, z: PETSc.Vec) -> None:
+        """Fill ``[[K, q], [sigma g^T, sigma gamma]]`` from the system's state; LU solve."""
+        s, A = self.system, self.A
         A.zeroEntries()
-        indptr, indices, values = self.K.getValuesCSR()
+        indptr, indices, values = s.tangent.K.getValuesCSR()
         rows = np.arange(self.rstart, self.rend, dtype=PETSc.IntType)
-        for i, row in enumerate(rows):  # a Python loop: fine up to ~1e5 rows
+        for i, row in enumerate(rows):  # a Python loop: only on the rare fallback
             begin, end = indptr[i], indptr[i + 1]
             A.setValues(row, indices[begin:end], values[begin:end])
-        A.setValues(rows, [self.N], self.q.getArray(readonly=True))
-        A.setValues([self.N], rows, sigma * row_u.getArray(readonly=True))
-        if self.on_last:
-            A.setValue(self.N, self.N, sigma * row_load)
+        A.setValues(rows, [s.N], s.q.getArray(readonly=True))
+        A.setValues([s.N], rows, s.sigma * s.g.getArray(readonly=True))
+        if s.on_last:
+            A.setValue(s.N, s.N, s.sigma * s.row_load)
         A.assemble()
+        self.ksp.setOperators(A)
+        self.ksp.solve(r, z)
+
+
+class _ShellJacobian:
+    """``J`` of the augmented system as a PETSc shell matrix (``mult`` only)."""
+
+    def __init__(self, system: BorderedSystem):
+        self.system = system
+        self.z_u, self.y_u = system.q.duplicate(), system.q.duplicate()
+
+    def mult(self, mat, z, out):
+        s, y_u = self.system, self.y_u
+        z_u, z_l = s.split(z, self.z_u)
+        s.tangent.K.mult(z_u, y_u)
+        y_u.axpy(z_l, s.q)
+        s.join(y_u, s.sigma * (s.problem.inner(s.g, z_u) + s.row_load * z_l), out)
+
+
+class _BorderedSolve:
+    """The preconditioner of the corrector's ``preonly`` KSP: the exact bordered solve."""
+
+    def __init__(self, system: BorderedSystem):
+        self.system = system
+
+    def apply(self, pc, r, z):
+        self.system.solve(r, z)
 
 
 class Continuation:
     """Arclength (or displacement-controlled) continuation; see the module docstring."""
 
-    def __init__(self, problem, x0: PETSc.Vec, load0: float, settings: ContinuationSettings):
+    def __init__(self, problem, x0: PETSc.Vec, load0: float, settings: ContinuationSettings,
+                 tangent: Tangent | None = None):
+        """``tangent``: a :class:`Tangent` of ``problem`` to share (e.g. with a stability
+        monitor, which then reads the inertia of the factorisation the path computed)."""
         self.problem = problem
         self.settings = settings
-        self.system = BorderedSystem(problem)
+        self.tangent = tangent if tangent is not None else Tangent(
+            problem, settings.options_prefix + "tangent_")
+        self.system = BorderedSystem(problem, self.tangent)
         self.status = "not started"
         self.failed_increments = 0
         #: (step it started from, step length, reason) per failed increment
@@ -271,17 +394,14 @@ class Continuation:
         self.psi_l = 1.0 / s.load_scale
         system = self.system
         x = x0.copy()
-        problem.jacobian(x, load0, system.K)
-        problem.load_derivative(x, load0, system.q)
+        system.linearise(x, load0)
         self.force_scale = s.load_scale * problem.norm(system.q)
         if self.force_scale == 0.0:
             raise ValueError("dR/dload is zero at the start: nothing drives the path")
-        # linear response t_u = -K^{-1} q (row (0, 1)) -> u_scale
+        # linear response t_u = -K^{-1} q per unit load -> u_scale
         self.u_scale = 1.0
         self.psi_u = 1.0
-        zero = problem.create_vector()
-        zero.set(0.0)
-        t_u, t_l = self._solve_tangent(x, load0, zero, 1.0, normalise=False)
+        t_u, t_l = system.tangent_direction()
         linear = problem.norm(t_u) / abs(t_l) * s.load_scale
         self.u_scale = s.displacement_scale or (linear if linear > 0 else 1.0)
         self.psi_u = 1.0 / self.u_scale
@@ -294,17 +414,9 @@ class Continuation:
         self.start = PathPoint(0, x, load0, 0.0, tangent, probe=probe)
         self._snes = self._create_snes()
         self._constraint: _Constraint | None = None
+        self._chord: tuple[PETSc.Vec, float] | None = None  # see ContinuationSettings.chord
 
     # -- linear algebra ---------------------------------------------------------------
-    def _ksp(self) -> PETSc.KSP:
-        if not hasattr(self, "_tangent_ksp"):
-            ksp = PETSc.KSP().create(self.problem.comm)
-            ksp.setOptionsPrefix(self.settings.options_prefix + "tangent_")
-            newton.lu_mumps(ksp)
-            ksp.setFromOptions()
-            self._tangent_ksp = ksp
-        return self._tangent_ksp
-
     def _normalise(self, t_u: PETSc.Vec, t_l: float) -> tuple[PETSc.Vec, float]:
         length = math.sqrt(self.scaled_inner((t_u, t_l), (t_u, t_l)))
         t_u.scale(1.0 / length)
@@ -319,39 +431,34 @@ class Continuation:
         cosine = self.scaled_inner(a.tangent, b.tangent)
         return math.acos(min(1.0, max(-1.0, cosine))) / abs(b.ds)
 
-    def _solve_tangent(
-        self, x: PETSc.Vec, load: float, row_u: PETSc.Vec, row_l: float, normalise: bool = True
-    ) -> tuple[PETSc.Vec, float]:
-        """Solve ``[[K, q], [row]] t = (0, 1)`` at ``(x, load)``; scaled unit if normalise."""
-        system, problem = self.system, self.problem
-        problem.jacobian(x, load, system.K)
-        problem.load_derivative(x, load, system.q)
-        system.fill(1.0, row_u, row_l)
-        rhs = system.y.duplicate()
-        rhs.set(0.0)
-        if system.on_last:
-            rhs.setValue(system.N, 1.0)
-        rhs.assemble()
-        t = system.y.duplicate()
-        ksp = self._ksp()
-        ksp.setOperators(system.A)
-        ksp.solve(rhs, t)
-        t_x, t_l = system.split(t)
-        t_u = t_x.copy()
-        if normalise:
-            return self._normalise(t_u, t_l)
-        return t_u, t_l
-
     def tangent_at(
         self, x: PETSc.Vec, load: float, previous: tuple[PETSc.Vec, float]
     ) -> tuple[PETSc.Vec, float]:
         """Unit tangent at ``(x, load)`` with a positive scaled inner product with ``previous``.
 
-        ``previous`` (any scale) is also the border row of the solve.
+        The tangent is the null vector ``(-K^{-1} q, 1)`` of ``[K, q]``, from the
+        factorisation of ``K`` at the state (shared with the stability monitor). Where MUMPS
+        finds ``K`` singular, the bordered system with ``previous`` (any scale) as its last
+        row is solved instead: ``[[K, q], [previous]] t = (0, 1)``.
         """
-        row_u = previous[0].copy()
-        row_u.scale(self.psi_u**2)
-        t_u, t_l = self._solve_tangent(x, load, row_u, self.psi_l**2 * previous[1])
+        system = self.system
+        system.linearise(x, load)
+        if self.tangent.null_pivots() == 0:
+            t_u, t_l = system.tangent_direction()
+        else:
+            row_u = previous[0].copy()
+            row_u.scale(self.psi_u**2)
+            system.set_row(1.0, row_u, self.psi_l**2 * previous[1])
+            rhs = system.y.duplicate()
+            rhs.set(0.0)
+            if system.on_last:
+                rhs.setValue(system.N, 1.0)
+            rhs.assemble()
+            t = system.y.duplicate()
+            system.solve(rhs, t)
+            t_x, t_l = system.split(t)
+            t_u = t_x.copy()
+        t_u, t_l = self._normalise(t_u, t_l)
         if self.scaled_inner((t_u, t_l), previous) < 0:
             t_u.scale(-1.0)
             t_l = -t_l
@@ -377,10 +484,15 @@ class Continuation:
 
         def jacobian(snes, y, J, P):
             x, load = system.split(y)
-            problem.jacobian(x, load, system.K)
-            problem.load_derivative(x, load, system.q)
+            if snes.getIterationNumber() == 0 and self._chord is not None:
+                # the predictor's first correction with the tangent of the point it left,
+                # factorised already (for its tangent and inertia): a chord step, the rest
+                # Newton steps
+                system.linearise(*self._chord)
+            else:
+                system.linearise(x, load)
             row_load = self._constraint.gradient(x, load, system.g)
-            system.fill(sigma, system.g, row_load)
+            system.set_row(sigma, system.g, row_load)
 
         atol = s.tol * sigma
         reasons = PETSc.SNES.ConvergedReason
@@ -403,16 +515,25 @@ class Continuation:
 
         snes = PETSc.SNES().create(problem.comm)
         snes.setFunction(residual, f)
-        snes.setJacobian(jacobian, system.A)
-        newton.configure_snes(snes, s.options_prefix, atol, 0.0, 0.0, s.max_iterations)
+        sizes = ((system.local, system.N + 1), (system.local, system.N + 1))
+        J = PETSc.Mat().createPython(sizes, context=_ShellJacobian(system), comm=problem.comm)
+        J.setUp()
+        snes.setJacobian(jacobian, J, J)
+        newton.configure_snes(snes, s.options_prefix, atol, 0.0, 0.0, s.max_iterations,
+                              linear="bordered")
+        ksp = snes.getKSP()
+        ksp.setType(PETSc.KSP.Type.PREONLY)
+        ksp.getPC().setType(PETSc.PC.Type.PYTHON)
+        ksp.getPC().setPythonContext(_BorderedSolve(system))
         snes.setConvergenceTest(converged)
         return snes
 
     def _solve_corrector(
-        self, constraint: _Constraint, x: PETSc.Vec, load: float
+        self, constraint: _Constraint, x: PETSc.Vec, load: float, base: PathPoint | None = None
     ) -> tuple[bool, int, PETSc.Vec, float, str]:
         """SNES on the augmented system from the guess ``(x, load)``."""
         self._constraint = constraint
+        self._chord = (base.x, base.load) if self.settings.chord and base is not None else None
         system = self.system
         y = system.y.duplicate()
         system.join(x, load, y)
@@ -430,8 +551,9 @@ class Continuation:
             newton.SNES_REASONS.get(reason, str(reason)),
         )
 
-    def correct(self, base: PathPoint, ds: float) -> PathPoint | None:
+    def correct(self, base: PathPoint, ds: float, chord: bool = True) -> PathPoint | None:
         """Predictor along ``base.tangent`` with step ``ds`` and corrector; None on failure.
+        ``chord = False``: no chord first iteration (:attr:`ContinuationSettings.chord`).
 
         The new point's tangent is computed, oriented along the chord from ``base``. A corrector
         that converged behind the predictor direction counts as a failure.
@@ -456,13 +578,14 @@ class Continuation:
         x = base.x.copy()
         x.axpy(factor, t_u)
         load = base.load + factor * t_l
-        return self._finish(base, constraint, x, load, ds)
+        return self._finish(base, constraint, x, load, ds, chord)
 
     def _finish(
-        self, base: PathPoint, constraint: _Constraint, x: PETSc.Vec, load: float, ds: float
+        self, base: PathPoint, constraint: _Constraint, x: PETSc.Vec, load: float, ds: float,
+        chord: bool = True,
     ) -> PathPoint | None:
         ok, iterations, x_new, load_new, self.last_reason = self._solve_corrector(
-            constraint, x, load
+            constraint, x, load, base if chord else None
         )
         if not ok:
             return None
@@ -498,7 +621,7 @@ class Continuation:
         base = PathPoint(point.step, point.x, point.load, point.arclength, (phi, 0.0),
                          branch=point.branch + 1)
         for _ in range(attempts):
-            new = self.correct(base, ds)
+            new = self.correct(base, ds, chord=False)  # the tangent at base is singular
             if new is not None:
                 chord = new.x.copy()
                 chord.axpy(-1.0, point.x)

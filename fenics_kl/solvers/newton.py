@@ -150,6 +150,9 @@ def solve(
     ``rtol``. An iteration that no longer halves the residual, once the residual is below
     ``floor_rtol`` of the initial one or the Newton step below ``1e-8`` of the solution, has
     reached that floor: the solve counts as converged (``residual at its round-off floor``).
+
+    A problem whose ``linear`` attribute is true (a quadratic potential) converges in one
+    Newton step, exact up to the linear solve: the solve stops after it (``CONVERGED_ITS``).
     """
     start = time.perf_counter()
     comm = problem.comm
@@ -197,6 +200,8 @@ def solve(
             return reasons.CONVERGED_FNORM_RELATIVE
         if k > 0 and step_norm <= stol * xnorm:
             return reasons.CONVERGED_SNORM_RELATIVE
+        if k == 1 and getattr(problem, "linear", False):
+            return reasons.CONVERGED_ITS  # quadratic potential: the Newton step was exact
         small = fnorm <= floor_rtol * history[0] or step_norm <= 1e-8 * xnorm
         if k > 1 and small and fnorm > 0.5 * history[-2]:
             state["floor"] = True

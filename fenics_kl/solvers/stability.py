@@ -34,6 +34,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from fenics_kl.solvers.continuation import Continuation, PathPoint
+from fenics_kl.solvers.linear import Tangent
 from fenics_kl.solvers.newton import lu_mumps
 
 
@@ -239,15 +240,19 @@ class StabilityMonitor:
         mass: PETSc.Mat | None = None,
         shift: float | None = None,
         options_prefix: str = "stability_",
+        tangent: Tangent | None = None,
     ):
+        """``tangent``: the :class:`Tangent` of ``problem`` to read (shared with the
+        continuation, so a converged state is assembled and factorised once)."""
         self.problem = problem
         self.nev = nev
         self.frequencies = frequencies
         self.prefix = options_prefix
-        self.K = problem.create_matrix()
+        self.tangent_solver = tangent if tangent is not None else Tangent(
+            problem, options_prefix + "inertia_")
         x = problem.create_vector()
         x.set(0.0)
-        problem.jacobian(x, 0.0, self.K)
+        self.K = self.tangent_solver.at(x, 0.0).K
         self._k_diagonal = self.K.getDiagonal().norm(PETSc.NormType.INFINITY)
         self._mass, self._shift = mass, shift
         self.q = problem.create_vector()
@@ -269,11 +274,10 @@ class StabilityMonitor:
         return self._shift
 
     def tangent(self, x: PETSc.Vec, load: float) -> PETSc.Mat:
-        self.problem.jacobian(x, load, self.K)
-        return self.K
+        return self.tangent_solver.at(x, load).K
 
     def inertia(self, x: PETSc.Vec, load: float) -> tuple[int, int, int]:
-        return inertia(self.tangent(x, load), self.prefix + "inertia_")
+        return self.tangent_solver.at(x, load).inertia()
 
     def spectrum(self, x: PETSc.Vec, load: float, nev: int | None = None,
                  strict: bool = True) -> Spectrum:

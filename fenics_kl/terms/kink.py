@@ -72,6 +72,8 @@ def clamped_kink_energy(
     """Nitsche condition for a clamped edge: the conormal stays the reference one."""
     q = _side_quantities(disc, u, material, nonlinear)
     kink = kinematics.kink_angle(q["conormal"], q["normal"], q["normal_ref"])
+    if not nonlinear:
+        kink = linearise(kink, u)  # zero in the reference state
     return _edge_energy(q["moment"], kink, material, edges, penalty)
 
 
@@ -84,6 +86,8 @@ def symmetry_kink_energy(
     mirror = ufl.Identity(3) - 2 * ufl.outer(plane_normal, plane_normal)
     current = kinematics.kink_angle(q["conormal"], q["normal"], mirror * q["normal"])
     reference = kinematics.kink_angle(q["conormal_ref"], q["normal_ref"], mirror * q["normal_ref"])
+    if not nonlinear:
+        current = reference + linearise(current, u)
     return _edge_energy(q["moment"], current - reference, material, edges, penalty)
 
 
