@@ -331,6 +331,13 @@ def run_path(run: Run) -> bool:
     run.summary["failed_increments"] += continuation.failed_increments
     run.summary["failures"] = [{"after_step": step, "step_length": ds, "reason": reason}
                                for step, ds, reason in continuation.failure_log]
+    run.summary["rejected_steps"] = [
+        {"after_step": step, "step_length": ds, "chord_turn": turn,
+         "reason": "the chord turned more than max_turn from the path's tangents"}
+        for step, ds, turn in continuation.rejected_steps]
+    if continuation.rejected_steps:
+        log.info("path: %d step(s) rejected and halved because the path turned sharply "
+                 "inside them (summary.json rejected_steps)", len(continuation.rejected_steps))
     status = stopped or continuation.status
     run.summary["status"] = status
     log.info("path: %s", status)

@@ -5,6 +5,10 @@ apex deflection ``w`` (downwards) under the load ``P = load``. Bar length
 ``l = sqrt(L^2 + (H - w)^2)``, ``L0 = l(0)``; equilibrium ``P(w) = 2 EA (H - w)(1/l - 1/L0)``;
 the limit points are at ``l^3 = L^2 L0`` (closed form), ``w = H -+ sqrt(l^2 - L^2)``.
 
+A vertical spring ``spring`` at the apex adds ``spring w`` to ``P(w)``; the limit points are
+then at ``l^3 = L^2 L0 / (1 + spring L0 / 2 EA)`` (``K_ww = 2 EA / L0 (1 - L0 L^2 / l^3) +
+spring``), and they merge at ``spring = 2 EA (L0 - L) / (L0 L)``: a tunable fold.
+
 A second unknown ``u`` adds ``(k_u - g P) u^2 / 2 + beta u^4 / 4``: with ``g > 0`` the path
 ``u = 0`` has a bifurcation at ``P = k_u / g`` whose mode (0, 1) does no work on the load.
 """
@@ -30,8 +34,10 @@ class TwoBarTruss:
         g: float = 0.0,
         beta: float = 1.0e3,
         masses: tuple[float, float] = (1.0, 2.0),
+        spring: float = 0.0,
     ):
         self.L, self.H, self.EA = L, H, EA
+        self.spring = spring
         self.k_u, self.g, self.beta = k_u, g, beta
         self.L0 = math.hypot(L, H)
         self.masses = masses
@@ -43,18 +49,23 @@ class TwoBarTruss:
     def path_load(self, w):
         """``P(w)`` on the path u = 0."""
         length = np.sqrt(self.L**2 + (self.H - w) ** 2)
-        return 2 * self.EA * (self.H - w) * (1 / length - 1 / self.L0)
+        return 2 * self.EA * (self.H - w) * (1 / length - 1 / self.L0) + self.spring * w
+
+    def merging_spring(self) -> float:
+        """The spring at which the two limit points merge (the fold disappears)."""
+        return 2 * self.EA * (self.L0 - self.L) / (self.L0 * self.L)
 
     def limit_points(self) -> list[tuple[float, float]]:
         """``(w, P)`` at the upper and lower limit points."""
-        length = (self.L**2 * self.L0) ** (1 / 3)
+        length = (self.L**2 * self.L0 / (1 + self.spring * self.L0 / (2 * self.EA))) ** (1 / 3)
         v = math.sqrt(length**2 - self.L**2)
         return [(w, float(self.path_load(w))) for w in (self.H - v, self.H + v)]
 
     def stiffness_ww(self, w):
         length = np.sqrt(self.L**2 + (self.H - w) ** 2)
         dl = -(self.H - w) / length
-        return 2 * self.EA / self.L0 * (dl**2 + (length - self.L0) * self.L**2 / length**3)
+        return (2 * self.EA / self.L0 * (dl**2 + (length - self.L0) * self.L**2 / length**3)
+                + self.spring)
 
     # -- protocol ----------------------------------------------------------------------
     def create_vector(self) -> PETSc.Vec:
@@ -72,7 +83,8 @@ class TwoBarTruss:
     def residual(self, x: PETSc.Vec, load: float, b: PETSc.Vec) -> None:
         w, u = self._state(x)
         length = math.sqrt(self.L**2 + (self.H - w) ** 2)
-        r_w = 2 * self.EA / self.L0 * (length - self.L0) * (-(self.H - w) / length) - load
+        r_w = (2 * self.EA / self.L0 * (length - self.L0) * (-(self.H - w) / length)
+               + self.spring * w - load)
         r_u = (self.k_u - self.g * load) * u + self.beta * u**3
         b.setArray([r_w, r_u])
 
@@ -91,6 +103,7 @@ class TwoBarTruss:
         length = math.sqrt(self.L**2 + (self.H - w) ** 2)
         return (
             self.EA / self.L0 * (length - self.L0) ** 2
+            + 0.5 * self.spring * w**2
             - load * w
             + 0.5 * (self.k_u - self.g * load) * u**2
             + 0.25 * self.beta * u**4

@@ -222,3 +222,49 @@ def test_bordered_solve_at_and_near_a_limit_point(offset):
     expected = np.linalg.solve(dense, r.getArray())
     np.testing.assert_allclose(z.getArray(), expected, rtol=1e-9,
                                atol=1e-12 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("max_step_factor", [1.0, 4.0])
+def test_close_pair_of_limit_points_inside_one_step_both_found(max_step_factor):
+    """A fold whose two limit points lie within one default step (the truss stiffened by a
+    spring to 90 % of the one that removes the fold; scales that make its scaled chord
+    shorter than the default largest step): both limit points are located at their
+    closed-form deflections and loads, at the default controls and with a four times longer
+    largest step (the curvature-based step control and, behind it, the rejection of a step
+    whose chord leaves the tangents at its ends)."""
+    truss = TwoBarTruss()
+    truss.spring = 0.9 * truss.merging_spring()
+    (w1, p1), (w2, p2) = truss.limit_points()
+    defaults = continuation.ContinuationSettings(load_scale=1.0)
+    controls = continuation.ContinuationSettings(
+        load_scale=10.0, displacement_scale=1.0, probe=deflection, probe_target=0.2,
+        ds_max=max_step_factor * defaults.ds_max)
+    c = continuation.Continuation(truss, start(truss), 0.0, controls)
+    assert math.hypot(c.psi_u * (w2 - w1), c.psi_l * (p2 - p1)) < defaults.ds_max
+    monitor = stability.StabilityMonitor(truss, nev=2, frequencies=False, tangent=c.tangent)
+    points = list(stability.follow(c, monitor))
+    critical = [cp for p in points for cp in p.critical]
+    assert [cp.kind for cp in critical] == ["limit", "limit"]
+    for cp, w, load in zip(critical, (w1, w2), (p1, p2), strict=True):
+        assert cp.load == pytest.approx(load, rel=1e-4)
+        assert deflection(cp.point.x) == pytest.approx(w, abs=1e-2 * (w2 - w1))
+
+
+def test_chord_turn_is_the_angle_between_chord_and_end_tangents():
+    """Exact geometry in the scaled metric: a chord along the load axis between two points
+    whose tangents point along u (one of them at 45 degrees) turns by pi/2 from them."""
+    truss = TwoBarTruss()
+    c = continuation.Continuation(truss, start(truss), 0.0, settings())
+    along_u = truss.create_vector()
+    along_u.setArray([1.0 / c.psi_u, 0.0])
+    diagonal = along_u.copy()
+    diagonal.scale(math.sqrt(0.5))
+    a = continuation.PathPoint(0, start(truss), 0.0, 0.0, (along_u, 0.0))
+    b = continuation.PathPoint(1, start(truss), 0.5 / c.psi_l, 0.5,
+                               (diagonal, math.sqrt(0.5) / c.psi_l))
+    assert c.chord_turn(a, b) == pytest.approx(math.pi / 2, rel=1e-12)
+    b.tangent = (along_u, 0.0)
+    b.load = -b.load
+    assert c.chord_turn(a, b) == pytest.approx(math.pi / 2, rel=1e-12)
+    b.x = along_u.copy()  # chord along u and the load, 45 degrees from along_u
+    assert c.chord_turn(a, b) == pytest.approx(math.atan(0.5 / 1.0), rel=1e-12)

@@ -389,6 +389,9 @@ class Continuation:
         self.failed_increments = 0
         #: (step it started from, step length, reason) per failed increment
         self.failure_log: list[tuple[int, float, str]] = []
+        #: (step it started from, step length, chord turn) per step rejected and halved
+        #: because its chord turned more than ``max_turn`` from the tangents at its ends
+        self.rejected_steps: list[tuple[int, float, float]] = []
         self.last_reason = ""
         s = settings
         self.psi_l = 1.0 / s.load_scale
@@ -425,6 +428,18 @@ class Continuation:
     def scaled_inner(self, a: tuple[PETSc.Vec, float], b: tuple[PETSc.Vec, float]) -> float:
         """``psi_u^2 a_u . b_u + psi_l^2 a_l b_l``."""
         return self.psi_u**2 * self.problem.inner(a[0], b[0]) + self.psi_l**2 * a[1] * b[1]
+
+    def chord_turn(self, a: PathPoint, b: PathPoint) -> float:
+        """Largest angle (scaled metric) between the chord from ``a`` to ``b`` and the unit
+        tangents at its ends: about half the tangents' turning on a smooth arc."""
+        chord = b.x.copy()
+        chord.axpy(-1.0, a.x)
+        secant = (chord, b.load - a.load)
+        length = math.sqrt(self.scaled_inner(secant, secant))
+        if length == 0.0:
+            return 0.0
+        cosines = [self.scaled_inner(secant, t) / length for t in (a.tangent, b.tangent)]
+        return max(math.acos(min(1.0, max(-1.0, c))) for c in cosines)
 
     def curvature(self, a: PathPoint, b: PathPoint) -> float:
         """Turning angle between the tangents at ``a`` and ``b`` per unit (scaled) arclength."""
@@ -678,6 +693,14 @@ class Continuation:
                     return
                 continue
             new.failures = failures
+            turn = self.chord_turn(point, new)
+            if s.max_turn is not None and turn > s.max_turn and abs(ds) * s.cutback >= s.ds_min:
+                # the chord left the tangents at its ends by more than a whole step's allowed
+                # turn: the corrector jumped across a sharp turn (e.g. a pair of limit points
+                # hidden inside the step, the inertia equal at both ends); halve and retry
+                self.rejected_steps.append((point.step, ds, turn))
+                ds *= s.cutback
+                continue
             if s.target_load is not None and (new.load - s.target_load) * (
                 point.load - s.target_load
             ) <= 0.0 and new.load != point.load:
