@@ -37,8 +37,9 @@ DEFAULT_SCENES = ("scenes/hinged-roof-12.7.toml", "scenes/scordelis-lo.toml")
 def entities(form: fem.Form, integral_type: fem.IntegralType) -> int:
     """Entities the compiled ``form`` visits for ``integral_type`` (all its subdomains)."""
     count = 0
-    for i in form.integral_ids(integral_type):
-        data = form._cpp_object.domains(integral_type, i)
+    cpp = form._cpp_object  # dolfinx 0.9 keeps integral ids and domains on the C++ form
+    for i in cpp.integral_ids(integral_type):
+        data = cpp.domains(integral_type, i)
         per = {fem.IntegralType.cell: 1, fem.IntegralType.exterior_facet: 2,
                fem.IntegralType.interior_facet: 4}[integral_type]
         count += np.asarray(data).size // per

@@ -178,18 +178,23 @@ class _CountingTruss(TwoBarTruss):
 
 
 def test_one_assembly_and_factorisation_per_state():
-    """Continuation and stability monitor share the tangent: no state is assembled twice,
-    and a step costs its Newton iterations plus one (the converged point's tangent, inertia
-    and chord step), the first corrector iteration reusing the factorisation of its start."""
-    truss = _CountingTruss()
-    c = continuation.Continuation(truss, start(truss), 0.0, settings())
-    monitor = stability.StabilityMonitor(truss, nev=2, frequencies=False, tangent=c.tangent)
-    points = list(stability.follow(c, monitor, locate=False))
-    assert len(truss.assembled) == len(set(truss.assembled))
-    assert c.tangent.assemblies == c.tangent.factorisations == len(truss.assembled)
-    steps = points[1:]
-    # each step: iterations - 1 Newton tangents (the first is the chord) + 1 at the end
-    assert len(truss.assembled) == 1 + sum(p.point.iterations for p in steps)
+    """Continuation and stability monitor share the tangent: no state is assembled twice.
+    With Newton correctors a step costs its iterations less one (the first reuses the
+    factorisation of the point it starts from) plus one at the converged point (its tangent
+    and inertia); with modified Newton (the default) on this smooth path, where every chord
+    iteration contracts the residual well below ``chord_contraction``, only the latter."""
+    for contraction in (None, continuation.ContinuationSettings.chord_contraction):
+        truss = _CountingTruss()
+        c = continuation.Continuation(truss, start(truss), 0.0,
+                                      settings(chord_contraction=contraction))
+        monitor = stability.StabilityMonitor(truss, nev=2, frequencies=False, tangent=c.tangent)
+        steps = list(stability.follow(c, monitor, locate=False))[1:]
+        assert c.failed_increments == 0
+        assert len(truss.assembled) == len(set(truss.assembled))
+        assert c.tangent.assemblies == c.tangent.factorisations == len(truss.assembled)
+        expected = 1 + (sum(p.point.iterations for p in steps) if contraction is None
+                        else len(steps))
+        assert len(truss.assembled) == expected
 
 
 def _bordered_dense(system) -> np.ndarray:

@@ -166,6 +166,15 @@ class ShellProblem:
             b.axpy(1.0, self._point)
         fem_petsc.set_bc(b, self.bcs, alpha=0.0)
 
+    def mass_matrix(self) -> PETSc.Mat | None:
+        """The consistent mass matrix, zero on constrained rows and columns (eigenvalues of
+        constrained dofs at infinity); None when the model was built without mass."""
+        if self.model.mass is None:
+            return None
+        M = fem_petsc.assemble_matrix(self._compile(self.model.mass), bcs=self.bcs, diagonal=0.0)
+        M.assemble()
+        return M
+
     def energy(self, x: PETSc.Vec, load: float) -> float:
         """Total potential ``Pi(x, load)`` (point loads included)."""
         self.set_state(x, load)

@@ -101,6 +101,10 @@ class ContinuationSettings:
     #: first corrector iteration with the factorised tangent of the point the step leaves
     #: (a chord step, one assembly and factorisation fewer per step), then Newton
     chord: bool = True
+    #: later corrector iterations keep the factorised tangent while each reduces the residual
+    #: by at least this factor (modified Newton: a residual costs a small fraction of a tangent
+    #: assembly and factorisation), else Newton; None: Newton after the chord step
+    chord_contraction: float | None = 0.2
 
 
 @dataclass
@@ -418,6 +422,7 @@ class Continuation:
         self._snes = self._create_snes()
         self._constraint: _Constraint | None = None
         self._chord: tuple[PETSc.Vec, float] | None = None  # see ContinuationSettings.chord
+        self._fnorms: list[float] = []  # residual norms of the corrector being solved
 
     # -- linear algebra ---------------------------------------------------------------
     def _normalise(self, t_u: PETSc.Vec, t_l: float) -> tuple[PETSc.Vec, float]:
@@ -499,13 +504,14 @@ class Continuation:
 
         def jacobian(snes, y, J, P):
             x, load = system.split(y)
-            if snes.getIterationNumber() == 0 and self._chord is not None:
+            it, norms = snes.getIterationNumber(), self._fnorms
+            if it == 0 and self._chord is not None:
                 # the predictor's first correction with the tangent of the point it left,
-                # factorised already (for its tangent and inertia): a chord step, the rest
-                # Newton steps
+                # factorised already (for its tangent and inertia): a chord step
                 system.linearise(*self._chord)
-            else:
-                system.linearise(x, load)
+            elif not (s.chord_contraction is not None and it > 0 and len(norms) > 1
+                      and norms[-1] <= s.chord_contraction * norms[-2]):
+                system.linearise(x, load)  # Newton; else the chord steps contract: keep K
             row_load = self._constraint.gradient(x, load, system.g)
             system.set_row(sigma, system.g, row_load)
 
@@ -516,6 +522,7 @@ class Continuation:
             # |F| <= tol sigma, or a scaled Newton correction below step_tol: the residual
             # floor grows with the stresses, the correction measures the error directly
             fnorm = norms[2]
+            self._fnorms.append(fnorm)
             if not math.isfinite(fnorm):
                 return reasons.DIVERGED_FNORM_NAN
             if fnorm <= atol:
@@ -549,6 +556,7 @@ class Continuation:
         """SNES on the augmented system from the guess ``(x, load)``."""
         self._constraint = constraint
         self._chord = (base.x, base.load) if self.settings.chord and base is not None else None
+        self._fnorms = []
         system = self.system
         y = system.y.duplicate()
         system.join(x, load, y)

@@ -20,8 +20,8 @@
   the order of the mesh's asymmetry (1e-2), so it is not the test.
 
 Only the problem protocol is used; the mass matrix comes from ``problem.mass_matrix()`` when
-the problem has one, else from the UFL form ``problem.model.mass`` (assembled with
-``problem.bcs``), else ``M = I`` on the free dofs (eigenvalues of ``K`` itself).
+the problem has one (None when its model has no mass), else ``M = I`` on the free dofs
+(eigenvalues of ``K`` itself).
 """
 
 from __future__ import annotations
@@ -143,18 +143,8 @@ def _identity_rows(K: PETSc.Mat) -> np.ndarray:
 
 def mass_matrix(problem, K: PETSc.Mat | None = None) -> PETSc.Mat:
     """``M`` with zero Dirichlet rows/columns (see the module docstring for the sources)."""
-    if hasattr(problem, "mass_matrix"):
-        return problem.mass_matrix()
-    model = getattr(problem, "model", None)
-    if model is not None and getattr(model, "mass", None) is not None:
-        from dolfinx import fem
-        from dolfinx.fem import petsc as fem_petsc
-
-        from fenics_kl.models.problem import JIT_OPTIONS
-
-        form = fem.form(model.mass, jit_options=JIT_OPTIONS)
-        M = fem_petsc.assemble_matrix(form, bcs=problem.bcs, diagonal=0.0)
-        M.assemble()
+    M = problem.mass_matrix() if hasattr(problem, "mass_matrix") else None
+    if M is not None:
         return M
     if K is None:
         K = problem.create_matrix()
