@@ -1,0 +1,88 @@
+"""The one seam to the dolfinx / PETSc / UFL APIs that differ between the two toolchains.
+
+fenics-kl runs on dolfinx 0.9 (Debian 13 trixie: petsc4py 3.22, UFL 2024.2) and on dolfinx
+0.11 (Debian unstable: petsc4py 3.25, UFL 2026.1). Every call whose signature or meaning
+changed between them goes through a function here, and the rest of the package (and the tests
+and scripts) never touches those APIs directly. The version is read once, at import.
+
+The changes handled (dolfinx's ChangeLog and sources of 0.10/0.11):
+
+* ``dolfinx.mesh.create_mesh(comm, cells, x, e)`` became ``create_mesh(comm, cells, e, x)``;
+* ``dolfinx.fem.petsc.create_vector`` takes a function space instead of a linear form;
+* ``dolfinx.fem.petsc.assemble_matrix(..., diagonal=)`` became ``diag=``;
+* ``FiniteElement.interpolation_points()`` became a property;
+* ``dolfinx.io.gmshio`` became ``dolfinx.io.gmsh``, and ``model_to_mesh`` / ``read_from_msh``
+  return a ``MeshData`` named tuple instead of ``(mesh, cell_tags, facet_tags)``.
+
+Not version-dependent, but kept here because it works around a form-compiler behaviour:
+FFCx reads the quadrature degree from each integral's metadata only, never from
+``form_compiler_options`` (:func:`with_quadrature_degree`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import dolfinx
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx import mesh as dmesh
+from dolfinx.fem import petsc as fem_petsc
+from petsc4py import PETSc
+
+#: (major, minor) of the dolfinx in use, read once
+DOLFINX_VERSION: tuple[int, int] = tuple(int(p) for p in dolfinx.__version__.split(".")[:2])
+#: the dolfinx 0.10+ API (Debian unstable's 0.11); False for 0.9 (Debian 13)
+NEW_API: bool = DOLFINX_VERSION >= (0, 10)
+
+
+def create_mesh(comm, cells: np.ndarray, x: np.ndarray, domain: ufl.Mesh,
+                partitioner: Callable | None = None) -> dmesh.Mesh:
+    """A mesh from cells (node indices) and node coordinates, with coordinate element
+    ``domain`` (``dolfinx.mesh.create_mesh``; its argument order changed in 0.10)."""
+    if NEW_API:
+        return dmesh.create_mesh(comm, cells, domain, x, partitioner=partitioner)
+    return dmesh.create_mesh(comm, cells, x, domain, partitioner=partitioner)
+
+
+def create_vector(form: fem.Form) -> PETSc.Vec:
+    """A ghosted PETSc vector laid out like the linear form ``form``'s test space."""
+    if NEW_API:
+        return fem_petsc.create_vector(form.function_spaces[0])
+    return fem_petsc.create_vector(form)
+
+
+def assemble_matrix(form: fem.Form, bcs: Sequence[fem.DirichletBC] = (),
+                    diagonal: float = 1.0) -> PETSc.Mat:
+    """The assembled (not yet ``assemble()``-finalised) matrix of the bilinear ``form``, with
+    ``diagonal`` on the rows and columns of Dirichlet dofs (``diagonal=`` became ``diag=``)."""
+    if NEW_API:
+        return fem_petsc.assemble_matrix(form, bcs=list(bcs), diag=diagonal)
+    return fem_petsc.assemble_matrix(form, bcs=list(bcs), diagonal=diagonal)
+
+
+def interpolation_points(space: fem.FunctionSpace) -> np.ndarray:
+    """The reference points at which ``space``'s element interpolates (for
+    ``fem.Expression``; a method in 0.9, a property since 0.10)."""
+    points = space.element.interpolation_points
+    return points if NEW_API else points()
+
+
+def with_quadrature_degree(form: ufl.Form, degree: int) -> ufl.Form:
+    """``form`` with ``quadrature_degree = degree`` on every integral that has no degree.
+
+    FFCx takes the degree from each integral's metadata and ignores
+    ``form_compiler_options["quadrature_degree"]``; without it UFL's estimate inflates to
+    about 14 for the shell energies (sqrt, atan2), 53 points per triangle.
+    """
+    return ufl.Form([
+        integral if "quadrature_degree" in integral.metadata()
+        else integral.reconstruct(metadata={**integral.metadata(), "quadrature_degree": degree})
+        for integral in form.integrals()
+    ])
+
+
+def quadrature_metadata(degree: int) -> dict[str, int]:
+    """Measure metadata fixing the quadrature degree (see :func:`with_quadrature_degree`)."""
+    return {"quadrature_degree": int(degree)}
