@@ -16,6 +16,7 @@ import scipy.linalg
 import ufl
 from dolfinx import fem
 
+from fenics_kl import compat
 from fenics_kl.models.axisymmetric import INNER, OUTER
 from fenics_kl.models.build import build_model
 from fenics_kl.models.problem import ShellProblem
@@ -211,7 +212,7 @@ def test_n1_rigid_modes_have_zero_energy(free_cap, deformed):
     def mode(space, expression):
         w = fem.Function(space)
         w.interpolate(fem.Expression(ufl.as_vector(expression),
-                                     space.element.interpolation_points()))
+                                     compat.interpolation_points(space)))
         return w.x.array.copy()
 
     one = fem.Constant(model.disc.mesh, 1.0)

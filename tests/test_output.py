@@ -18,6 +18,7 @@ import pytest
 from conftest import SCENES
 from dolfinx import fem
 
+from fenics_kl import compat
 from fenics_kl.analyses import Run, run_modal, run_static
 from fenics_kl.scene import parse_scene
 
@@ -93,8 +94,8 @@ def test_clamped_plate_moments_match_the_closed_form(tmp_path):
     M = run.fields.tensors[3]
     W = M.function_space
     R = fem.Function(fem.functionspace(W.mesh, ("DG", W.ufl_element().embedded_superdegree)))
-    R.interpolate(fem.Expression(run.model.disc.X[0], R.function_space.element
-                                 .interpolation_points()))
+    R.interpolate(fem.Expression(run.model.disc.X[0],
+                                 compat.interpolation_points(R.function_space)))
     r = R.x.array
     M_ss, M_tt = M.x.array.reshape(-1, 2).T
     centre = (1 + nu) * q * a**2 / 16

@@ -15,6 +15,7 @@ from dolfinx.fem import petsc as fem_petsc  # noqa: F401  (fem.petsc)
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from fenics_kl import compat
 from fenics_kl.models.problem import JIT_OPTIONS, ShellProblem
 from fenics_kl.models.surface import build_model, point_load_dofs
 from fenics_kl.scene import parse_scene
@@ -341,7 +342,7 @@ def test_orientation_is_made_consistent():
     element = basix.ufl.element("Lagrange", "triangle", 1, shape=(3,))
     root = MPI.COMM_WORLD.rank == 0
     cells = flipped if root else np.zeros((0, 3), dtype=np.int64)
-    msh = dmesh.create_mesh(
+    msh = compat.create_mesh(
         MPI.COMM_WORLD, cells, points if root else np.zeros((0, 3)), ufl.Mesh(element),
         partitioner=dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet),
     )

@@ -47,6 +47,8 @@ from dolfinx.graph import adjacencylist
 from dolfinx.io import distribute_entity_data
 from mpi4py import MPI
 
+from fenics_kl import compat
+
 SurfaceMap = Callable[[np.ndarray], np.ndarray]  # (2, N) parameters -> (3, N) points
 
 
@@ -354,7 +356,7 @@ def _build(
     has_params = surface_map is not None
     element = basix.ufl.element("Lagrange", "triangle", 1, shape=(3,))
     partitioner = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet)
-    msh = dmesh.create_mesh(
+    msh = compat.create_mesh(
         comm, np.asarray(cells, dtype=np.int64), np.asarray(x, dtype=np.float64),
         ufl.Mesh(element), partitioner=partitioner,
     )

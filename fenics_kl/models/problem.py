@@ -19,6 +19,8 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
+from fenics_kl import compat
+from fenics_kl.compat import with_quadrature_degree
 from fenics_kl.constitutive import Material
 
 #: C compiler options of the JIT: -O1 keeps the compiler's time on the large tangent kernels
@@ -45,15 +47,6 @@ class ShellModel:
     point_loads: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     # (local dof indices, values per unit primary load): concentrated forces on vertices
     probes: list = field(default_factory=list)  # fenics_kl.output.probes.Probe
-
-
-def with_quadrature_degree(form: ufl.Form, degree: int) -> ufl.Form:
-    """``form`` with ``quadrature_degree = degree`` on every integral that has no degree."""
-    return ufl.Form([
-        integral if "quadrature_degree" in integral.metadata()
-        else integral.reconstruct(metadata={**integral.metadata(), "quadrature_degree": degree})
-        for integral in form.integrals()
-    ])
 
 
 class ShellProblem:
@@ -104,7 +97,7 @@ class ShellProblem:
 
     # -- vectors and matrices -------------------------------------------------------------
     def create_vector(self) -> PETSc.Vec:
-        return fem_petsc.create_vector(self._residual)
+        return compat.create_vector(self._residual)
 
     def create_matrix(self) -> PETSc.Mat:
         return fem_petsc.create_matrix(self._tangent)

@@ -33,6 +33,7 @@ from dolfinx import mesh as dmesh
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from fenics_kl import compat
 from fenics_kl.geometry.surfaces import Distortion, SurfaceMesh, generate
 from fenics_kl.models.assembly import assemble_model
 from fenics_kl.models.base import BoundaryConditions, EdgeSet, SurfaceFrame
@@ -132,7 +133,7 @@ class SurfaceDiscretisation:
         """Boundary facets of several tags as one :class:`EdgeSet` (a single integral)."""
         ds = ufl.Measure(
             "ds", domain=self.mesh, subdomain_data=self.surface.facet_tags,
-            metadata={"quadrature_degree": self.quadrature_degree},
+            metadata=compat.quadrature_metadata(self.quadrature_degree),
         )(tuple(tags) if len(tags) > 1 else tags[0])
         return EdgeSet(measure=ds, density=self.edge_density(), size=self.cell_size())
 
@@ -156,7 +157,7 @@ class SurfaceDiscretisation:
         """The facets of a condition tag (see :meth:`tag_conditions`) as an :class:`EdgeSet`."""
         ds = ufl.Measure(
             "ds", domain=self.mesh, subdomain_data=self.condition_tags,
-            metadata={"quadrature_degree": self.quadrature_degree},
+            metadata=compat.quadrature_metadata(self.quadrature_degree),
         )(tag)
         return EdgeSet(measure=ds, density=self.edge_density(), size=self.cell_size())
 
@@ -171,12 +172,13 @@ def build_surface_discretisation(
     """Displacement space P_p (3 components) and the exact reference field ``X`` in it.
 
     The quadrature degree (default 2p) is attached to every measure of the discretisation as
-    integral metadata: FFCx 0.9 ignores ``form_compiler_options["quadrature_degree"]`` and
-    would otherwise estimate about 14 for these energies (53 points per triangle).
+    integral metadata (:func:`fenics_kl.compat.with_quadrature_degree`): FFCx ignores the form
+    compiler option ``quadrature_degree`` and would otherwise estimate about 14 for these
+    energies (53 points per triangle).
     """
     msh = surface.mesh
     quadrature_degree = int(quadrature_degree or 2 * degree)
-    metadata = {"quadrature_degree": quadrature_degree}
+    metadata = compat.quadrature_metadata(quadrature_degree)
     start = time.perf_counter()
     element = basix.ufl.element("Lagrange", msh.basix_cell(), degree, shape=(3,))
     V = fem.functionspace(msh, element)

@@ -25,6 +25,7 @@ import ufl
 from dolfinx import fem, io
 from petsc4py import PETSc
 
+from fenics_kl import compat
 from fenics_kl.output.resultants import cartesian_components, physical_state
 
 TENSORS = ("membrane_strain", "bending_strain", "N", "M")
@@ -67,7 +68,7 @@ class FieldWriter:
             "DG", msh.basix_cell(), degree, shape=(len(TENSORS) * int(np.prod(shape)),)))
         self._stacked = fem.Function(stacked)
         self._size = int(np.prod(shape))
-        self._expression = fem.Expression(expression, stacked.element.interpolation_points(),
+        self._expression = fem.Expression(expression, compat.interpolation_points(stacked),
                                           comm=comm, jit_options=JIT_OPTIONS)
         self.tensors = [fem.Function(W, name=name) for name in TENSORS]
         self._tensors = io.VTXWriter(comm, out / f"resultants{suffix}.bp", self.tensors,

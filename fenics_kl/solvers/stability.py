@@ -147,12 +147,12 @@ def mass_matrix(problem, K: PETSc.Mat | None = None) -> PETSc.Mat:
     model = getattr(problem, "model", None)
     if model is not None and getattr(model, "mass", None) is not None:
         from dolfinx import fem
-        from dolfinx.fem import petsc as fem_petsc
 
+        from fenics_kl import compat
         from fenics_kl.models.problem import JIT_OPTIONS
 
         form = fem.form(model.mass, jit_options=JIT_OPTIONS)
-        M = fem_petsc.assemble_matrix(form, bcs=problem.bcs, diagonal=0.0)
+        M = compat.assemble_matrix(form, bcs=problem.bcs, diagonal=0.0)
         M.assemble()
         return M
     if K is None:
