@@ -7,7 +7,8 @@ and scripts) never touches those APIs directly. The version is read once, at imp
 
 The changes handled (dolfinx's ChangeLog and sources of 0.10/0.11):
 
-* ``dolfinx.mesh.create_mesh(comm, cells, x, e)`` became ``create_mesh(comm, cells, e, x)``;
+* ``dolfinx.mesh.create_mesh(comm, cells, x, e)`` became ``create_mesh(comm, cells, e, x)``,
+  and ``create_cell_partitioner(mode)`` takes the most cells per facet;
 * ``dolfinx.fem.petsc.create_vector`` takes a function space instead of a linear form;
 * ``dolfinx.fem.petsc.assemble_matrix(..., diagonal=)`` became ``diag=``;
 * ``FiniteElement.interpolation_points()`` became a property;
@@ -44,6 +45,15 @@ def create_mesh(comm, cells: np.ndarray, x: np.ndarray, domain: ufl.Mesh,
     if NEW_API:
         return dmesh.create_mesh(comm, cells, domain, x, partitioner=partitioner)
     return dmesh.create_mesh(comm, cells, x, domain, partitioner=partitioner)
+
+
+def shared_facet_partitioner() -> Callable:
+    """A cell partitioner ghosting across facets (interior-facet integrals need it under MPI);
+    since 0.10 ``create_cell_partitioner`` also takes the most cells a facet joins (2: the
+    shells are non-branching manifolds)."""
+    if NEW_API:
+        return dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2)
+    return dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet)
 
 
 def create_vector(form: fem.Form) -> PETSc.Vec:

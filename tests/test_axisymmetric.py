@@ -90,6 +90,7 @@ def test_kink_is_the_same_seen_from_either_side():
     assert integral((plus - minus) ** 2) <= 1e-24 * size
 
 
+@pytest.mark.compat
 def test_linear_plate_centre_and_profile():
     """Small-load deflection q a^4/(64 D) within 0.1%, profile q (a^2-r^2)^2/(64 D) within 0.5%
     of the centre value (Timoshenko & Woinowsky-Krieger, Art. 62)."""

@@ -105,9 +105,17 @@ def trace_cap(shallowness: int) -> dict:
     }
 
 
+class _Traced(dict):
+    """Cap paths traced on first use (``-m compat`` asks for lambda = 5 only)."""
+
+    def __missing__(self, shallowness: int) -> dict:
+        self[shallowness] = trace_cap(shallowness)
+        return self[shallowness]
+
+
 @pytest.fixture(scope="module")
 def caps() -> dict[int, dict]:
-    return {shallowness: trace_cap(shallowness) for shallowness in (3, 4, 5)}
+    return _Traced()
 
 
 def lowest_frequencies(run: dict) -> np.ndarray:
@@ -137,7 +145,7 @@ def test_shallow_cap_is_monotone_and_stable(caps):
     assert np.all(np.diff(loads) > 0)
 
 
-@pytest.mark.parametrize("shallowness", [4, 5])
+@pytest.mark.parametrize("shallowness", [4, pytest.param(5, marks=pytest.mark.compat)])
 def test_limit_pressures_match_table4(caps, shallowness):
     critical = caps[shallowness]["critical"]
     assert [cp.kind for cp in critical] == ["limit", "limit"]
@@ -147,7 +155,7 @@ def test_limit_pressures_match_table4(caps, shallowness):
     assert [(cp.negative_before, cp.negative_after) for cp in critical] == [(0, 1), (1, 0)]
 
 
-@pytest.mark.parametrize("shallowness", [4, 5])
+@pytest.mark.parametrize("shallowness", [4, pytest.param(5, marks=pytest.mark.compat)])
 def test_lowest_frequency_crosses_zero_at_limit_points(caps, shallowness):
     run = caps[shallowness]
     frequencies = lowest_frequencies(run)

@@ -95,7 +95,7 @@ def test_plate_vibration_converges_monotonically():
 # -- 2. clamped spherical caps: zero-load frequencies (Table 4) -------------------------------
 
 
-@pytest.mark.parametrize("shallowness", [3, 4, 5])
+@pytest.mark.parametrize("shallowness", [3, 4, pytest.param(5, marks=pytest.mark.compat)])
 def test_cap_modal_scenes_against_table4(run_scene, shallowness):
     """``scenes/cap-modal-lambda{3,4,5}.toml`` vs the paper: within 0.25%.
 

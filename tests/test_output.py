@@ -79,6 +79,7 @@ def test_no_field_expression_is_compiled_when_fields_are_off(tmp_path, monkeypat
     assert not list(tmp_path.glob("*.bp"))
 
 
+@pytest.mark.compat
 def test_clamped_plate_moments_match_the_closed_form(tmp_path):
     """Linear clamped circular plate under uniform q (Timoshenko & Woinowsky-Krieger,
     Art. 62): ``M_r = q/16 [(1+nu) a^2 - (3+nu) r^2]``, ``M_theta = q/16 [(1+nu) a^2 -

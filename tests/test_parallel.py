@@ -15,6 +15,7 @@ def assert_same_rows(serial, parallel, rel=1e-8):
             assert b[key] == pytest.approx(a[key], rel=rel, abs=1e-14), key
 
 
+@pytest.mark.compat
 def test_meridian_plate_two_ranks(run_scene):
     serial_summary, serial = run_scene("clamped-plate", 1)
     summary, parallel = run_scene("clamped-plate", 2)

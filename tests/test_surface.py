@@ -214,7 +214,8 @@ SIDES = ("left", "right", "top", "bottom")
 
 @pytest.mark.parametrize(
     ("condition", "reference"),
-    [("simply_supported", 0.00406235), ("clamped", 0.00126532)],
+    [("simply_supported", 0.00406235),
+     pytest.param("clamped", 0.00126532, marks=pytest.mark.compat)],
 )
 def test_square_plate_linear_range(condition, reference):
     """Uniformly loaded square plate, centre deflection / (q a^4 / D) (Timoshenko's series).
@@ -326,9 +327,9 @@ def test_generated_reference_surfaces(kind, parameters, elements, area, lengths)
     assert outward == 0.0
 
 
+@pytest.mark.compat
 def test_orientation_is_made_consistent():
     import basix.ufl
-    from dolfinx import mesh as dmesh
 
     from fenics_kl.geometry.surfaces import check_orientation, orient_triangles
 
@@ -344,7 +345,7 @@ def test_orientation_is_made_consistent():
     cells = flipped if root else np.zeros((0, 3), dtype=np.int64)
     msh = compat.create_mesh(
         MPI.COMM_WORLD, cells, points if root else np.zeros((0, 3)), ufl.Mesh(element),
-        partitioner=dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet),
+        partitioner=compat.shared_facet_partitioner(),
     )
     with pytest.raises(ValueError, match="orientation"):
         check_orientation(msh)

@@ -3,22 +3,39 @@ README's test command."""
 
 from __future__ import annotations
 
+import os
 import re
 
+import pytest
 from conftest import ROOT
 
+LISTS = {"trixie": "debian-packages.txt", "sid": "debian-packages-sid.txt"}
 
-def packages() -> list[str]:
-    text = (ROOT / "scripts" / "debian-packages.txt").read_text()
+
+def packages(suite: str = "trixie") -> list[str]:
+    text = (ROOT / "scripts" / LISTS[suite]).read_text()
     return [line.split("#")[0].strip() for line in text.splitlines() if line.split("#")[0].strip()]
 
 
+def pins(suite: str) -> dict[str, str | None]:
+    return dict(p.split("=", 1) if "=" in p else (p, None) for p in packages(suite))
+
+
 def test_package_list_pins_the_toolchain():
-    names = dict(p.split("=", 1) if "=" in p else (p, None) for p in packages())
+    names = pins("trixie")
     assert names["python3-dolfinx"] == "1:0.9.0-7"
     assert names["python3-petsc4py"].startswith("3.22")
     assert names["python3-slepc4py"].startswith("3.22")
     assert names["python3-gmsh"].startswith("4.13")
+
+
+def test_second_toolchain_pins_dolfinx_011_and_the_same_other_packages():
+    sid, trixie = pins("sid"), pins("trixie")
+    assert sid["python3-dolfinx"].startswith("1:0.11")
+    assert sid["python3-petsc4py"].startswith("3.25")
+    assert sid["python3-slepc4py"].startswith("3.25")
+    assert sid["python3-gmsh"].startswith("4.15")
+    assert sid.keys() == trixie.keys()
 
 
 def test_dockerfile_installs_exactly_the_package_list():
@@ -36,20 +53,34 @@ def test_ci_runs_the_readme_test_command():
     commands = re.findall(r"^\s*(scripts/debian-run pytest)\s*$", readme, flags=re.M)
     assert commands, "README must state the test command"
     ci = (ROOT / ".ci" / "run").read_text()
-    assert re.search(r"^exec scripts/debian-run pytest$", ci, flags=re.M)
+    assert re.search(r"^scripts/debian-run pytest$", ci, flags=re.M)
+    assert re.search(r"^FENICS_KL_DEBIAN=sid scripts/debian-run pytest -m compat$", ci, flags=re.M)
     workflow = (ROOT / ".github" / "workflows" / "ci.yml").read_text()
     assert "docker build" in workflow and "scripts/debian-run pytest" in workflow
 
 
+def upstream(debian_version: str) -> tuple[int, ...]:
+    """(major, minor[, patch]) of a Debian version string: ``1:0.11.0.post0-7`` -> (0, 11, 0)."""
+    release = debian_version.split(":")[-1].split("-")[0].split("+")[0]
+    return tuple(int(part) for part in release.split(".") if part.isdigit())
+
+
+@pytest.mark.compat
 def test_the_toolchain_versions():
+    """The modules imported are the versions pinned in the package list of the toolchain
+    ``scripts/debian-run`` entered (``FENICS_KL_DEBIAN``, trixie by default), and the compat
+    module took the branch of that dolfinx."""
     import dolfinx
     import gmsh
-    import ufl
     from petsc4py import PETSc
     from slepc4py import SLEPc
 
-    assert dolfinx.__version__.startswith("0.9")
-    assert ufl.__version__.startswith("2024.2")
-    assert gmsh.__version__.startswith("4.13")
-    assert PETSc.Sys.getVersion()[:2] == (3, 22)
-    assert SLEPc.Sys.getVersion()[:2] == (3, 22)
+    from fenics_kl import compat
+
+    suite = os.environ.get("FENICS_KL_DEBIAN", "trixie")
+    names = pins(suite)
+    assert upstream(dolfinx.__version__)[:2] == upstream(names["python3-dolfinx"])[:2]
+    assert upstream(gmsh.__version__)[:2] == upstream(names["python3-gmsh"])[:2]
+    assert PETSc.Sys.getVersion() == upstream(names["python3-petsc4py"])
+    assert SLEPc.Sys.getVersion() == upstream(names["python3-slepc4py"])
+    assert compat.NEW_API is (suite == "sid")

@@ -355,7 +355,7 @@ def _build(
     names = comm.bcast(names, root=0)
     has_params = surface_map is not None
     element = basix.ufl.element("Lagrange", "triangle", 1, shape=(3,))
-    partitioner = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet)
+    partitioner = compat.shared_facet_partitioner()
     msh = compat.create_mesh(
         comm, np.asarray(cells, dtype=np.int64), np.asarray(x, dtype=np.float64),
         ufl.Mesh(element), partitioner=partitioner,
