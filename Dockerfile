@@ -11,6 +11,8 @@ ENV DEBIAN_FRONTEND=noninteractive \
     OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
     OMPI_MCA_rmaps_base_oversubscribe=1 \
     PRTE_MCA_rmaps_default_mapping_policy=:oversubscribe \
+    OMPI_MCA_mpi_yield_when_idle=1 \
+    OMPI_MCA_btl=self,sm \
     MPLBACKEND=Agg
 
 COPY scripts/debian-packages.txt /tmp/debian-packages.txt

@@ -13,3 +13,5 @@ jobs:
         run: docker run --rm fenics-kl scripts/debian-run pytest
       - name: Main job
         run: docker run --rm fenics-kl fenics-kl run
+      - name: Compat tests on the second toolchain (Debian unstable, dolfinx 0.11)
+        run: sudo env FENICS_KL_DEBIAN=sid scripts/debian-run pytest -m compat
