@@ -11,9 +11,12 @@ The changes handled (dolfinx's ChangeLog and sources of 0.10/0.11):
   and ``create_cell_partitioner(mode)`` takes the most cells per facet;
 * ``dolfinx.fem.petsc.create_vector`` takes a function space instead of a linear form;
 * ``dolfinx.fem.petsc.assemble_matrix(..., diagonal=)`` became ``diag=``;
-* ``FiniteElement.interpolation_points()`` became a property;
-* ``dolfinx.io.gmshio`` became ``dolfinx.io.gmsh``, and ``model_to_mesh`` / ``read_from_msh``
-  return a ``MeshData`` named tuple instead of ``(mesh, cell_tags, facet_tags)``.
+* ``FiniteElement.interpolation_points()`` became a property.
+
+(The package reads gmsh models through gmsh's own API, not ``dolfinx.io.gmshio``, which
+0.10 renamed ``dolfinx.io.gmsh``; every other dolfinx call it makes has the same meaning on
+both versions: the assembly of vectors and matrices into given PETSc objects, lifting,
+``set_bc``, ``Function.x.petsc_vec``, ``fem.Expression``, ``VTXWriter``.)
 
 Not version-dependent, but kept here because it works around a form-compiler behaviour:
 FFCx reads the quadrature degree from each integral's metadata only, never from
