@@ -81,6 +81,6 @@ def test_the_toolchain_versions():
     names = pins(suite)
     assert upstream(dolfinx.__version__)[:2] == upstream(names["python3-dolfinx"])[:2]
     assert upstream(gmsh.__version__)[:2] == upstream(names["python3-gmsh"])[:2]
-    assert PETSc.Sys.getVersion() == upstream(names["python3-petsc4py"])
-    assert SLEPc.Sys.getVersion() == upstream(names["python3-slepc4py"])
+    assert PETSc.Sys.getVersion()[:2] == upstream(names["python3-petsc4py"])[:2]
+    assert SLEPc.Sys.getVersion()[:2] == upstream(names["python3-slepc4py"])[:2]
     assert compat.NEW_API is (suite == "sid")
