@@ -15,6 +15,7 @@ from dolfinx.fem import petsc as fem_petsc  # noqa: F401  (fem.petsc)
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from fenics_kl import compat
 from fenics_kl.models.problem import JIT_OPTIONS, ShellProblem
 from fenics_kl.models.surface import build_model, point_load_dofs
 from fenics_kl.scene import parse_scene
@@ -213,7 +214,8 @@ SIDES = ("left", "right", "top", "bottom")
 
 @pytest.mark.parametrize(
     ("condition", "reference"),
-    [("simply_supported", 0.00406235), ("clamped", 0.00126532)],
+    [("simply_supported", 0.00406235),
+     pytest.param("clamped", 0.00126532, marks=pytest.mark.compat)],
 )
 def test_square_plate_linear_range(condition, reference):
     """Uniformly loaded square plate, centre deflection / (q a^4 / D) (Timoshenko's series).
@@ -325,9 +327,9 @@ def test_generated_reference_surfaces(kind, parameters, elements, area, lengths)
     assert outward == 0.0
 
 
+@pytest.mark.compat
 def test_orientation_is_made_consistent():
     import basix.ufl
-    from dolfinx import mesh as dmesh
 
     from fenics_kl.geometry.surfaces import check_orientation, orient_triangles
 
@@ -341,9 +343,9 @@ def test_orientation_is_made_consistent():
     element = basix.ufl.element("Lagrange", "triangle", 1, shape=(3,))
     root = MPI.COMM_WORLD.rank == 0
     cells = flipped if root else np.zeros((0, 3), dtype=np.int64)
-    msh = dmesh.create_mesh(
+    msh = compat.create_mesh(
         MPI.COMM_WORLD, cells, points if root else np.zeros((0, 3)), ufl.Mesh(element),
-        partitioner=dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet),
+        partitioner=compat.shared_facet_partitioner(),
     )
     with pytest.raises(ValueError, match="orientation"):
         check_orientation(msh)
