@@ -519,6 +519,7 @@ def _critical_point(run: Run, critical, step: int) -> dict:
         "negative_eigenvalues": [critical.negative_before, critical.negative_after],
         "step": step,
         "located": not critical.interpolated,
+        "bracket_loads": list(critical.load_bracket),  # of the path points either side
     }
     revolution = run.scene.model == "surface" and run.scene.geometry["kind"] in REVOLUTION_KINDS
     if revolution and critical.mode is not None:
