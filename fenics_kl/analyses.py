@@ -4,13 +4,19 @@ buckling analysis.
 Each analysis sets up only what it needs (the mass matrix and SLEPc only when frequencies are
 asked), writes every converged state as it goes (:class:`ResultsWriter`) and returns the
 summary that ``summary.json`` holds.
+
+Before anything is written, :func:`claim_output` checks the output folder and takes its lock
+(:class:`fenics_kl.output.state.FolderLock`): a refused command changes nothing on disk.
+The console (log level INFO) gets a compact progress line every :data:`PROGRESS_SECONDS`, a
+line per located critical point, a warning when the path goes on along an unstable branch and
+a final table of the critical points; ``run.log`` (and ``-v``) gets every step as well.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from mpi4py import MPI
@@ -19,8 +25,17 @@ from petsc4py import PETSc
 from fenics_kl.models.assembly import primary_load_magnitude
 from fenics_kl.models.build import build_model
 from fenics_kl.models.problem import ShellProblem
-from fenics_kl.output.results import ResultsWriter
-from fenics_kl.output.state import load_path_state, save_path_state, scene_hash
+from fenics_kl.output.results import ResultsWriter, holds_results, remove_results
+from fenics_kl.output.state import (
+    FolderError,
+    FolderLock,
+    load_path_state,
+    lock_holder,
+    read_summary,
+    save_path_state,
+    saved_scalars,
+    scene_hash,
+)
 from fenics_kl.scene import Scene, SceneError
 from fenics_kl.solvers import newton
 
@@ -38,12 +53,22 @@ class Run:
                  resume: bool = False):
         self.scene, self.out, self.comm, self.resume = scene, Path(out), comm, resume
         self.start = time.perf_counter()
+        self.restored = not resume  # a resumed run's summary is written once it is restored
+        self.previous_sessions: list[float] = []  # wall times of the runs this one resumes
+        self.compact = scene.analysis == "path"  # steps on the console only now and then
         self.harmonics = scene.stability["harmonics"]
         if self.harmonics is not None and comm.size > 1:
             raise SceneError(f"{scene.path}: stability.harmonics: the harmonic check is serial; "
                              f"run it on one MPI rank (got {comm.size})")
+        log.info("building the %s model of %s", scene.model, scene.name)
         self.model = build_model(scene, comm)
+        self.timings = {"build": time.perf_counter() - self.start}
+        log.info("compiling forms (seconds once cached; the first time on this machine "
+                 "10-60 s for a surface model)...")
         self.problem = ShellProblem(self.model)
+        self.timings["compile"] = self.problem.jit_time
+        log.info("forms ready in %.1f s; %d dofs on %d rank(s)", self.problem.jit_time,
+                 self.problem.size, comm.size)
         self.frequencies = scene.stability["frequencies"]
         self.inertia = scene.stability["inertia"] and scene.analysis == "path"
         columns = ["step", "load", *[p.name for p in self.model.probes]]
@@ -118,6 +143,7 @@ class Run:
                checkpoint: bool = True):
         """Write one converged state: probes, frequencies (and their modes), fields,
         path.csv, and (``checkpoint``) the summary."""
+        started = time.perf_counter()
         self.problem.set_state(x, load)
         self._last = (x.copy(), load)
         row = {"step": step, "load": load, **self.probe_values()}
@@ -154,11 +180,19 @@ class Run:
             progress += f"  negative {int(row['negative_eigenvalues'])}"
         if self.frequencies:
             progress += f"  f1 {row['f1_hz']: .2f} Hz"
-        log.info(progress)
+        log.log(logging.DEBUG if self.compact else logging.INFO, progress)
+        self.timings["output"] = self.timings.get("output", 0.0) + time.perf_counter() - started
+
+    def wall_time(self) -> None:
+        """``wall_time_s``: this run's wall time plus that of the runs it resumes."""
+        now = time.perf_counter() - self.start
+        self.summary["wall_time_s"] = sum(self.previous_sessions) + now
+        if self.previous_sessions:
+            self.summary["wall_time_sessions_s"] = [*self.previous_sessions, now]
 
     def checkpoint(self) -> None:
         """summary.json rewritten, path.csv and meridian.csv forced to disk."""
-        self.summary["wall_time_s"] = time.perf_counter() - self.start
+        self.wall_time()
         self.writer.write_summary(self.summary)
         self.writer.sync()
         if self.meridian:
@@ -173,8 +207,17 @@ class Run:
         self.problem.set_state(state, load)
 
     def finish(self, converged: bool) -> dict:
+        if not self.restored:  # a resume that failed before restoring: leave the folder
+            self.writer.close()
+            if self.meridian:
+                self.meridian.close()
+            return self.summary
         self.summary["converged"] = converged
-        self.summary["wall_time_s"] = time.perf_counter() - self.start
+        self.wall_time()
+        timings = {**self.timings, "output": self.timings.get("output", 0.0)}
+        timings["solve"] = max(0.0, time.perf_counter() - self.start - sum(timings.values()))
+        self.summary["timings_s"] = timings
+        log.debug("times: %s", ", ".join(f"{k} {v:.2f} s" for k, v in timings.items()))
         self.writer.write_summary(self.summary)
         self.writer.close()
         if self.fields:
@@ -202,7 +245,12 @@ class Run:
     def newton(self, x, load: float) -> newton.NewtonResult:
         s = self.scene.solver
         return newton.solve(self.problem, x, load, rtol=s["rtol"], max_it=s["max_iterations"],
-                            linear=s["linear"])
+                            linear=s["linear"], monitor=_newton_line)
+
+
+def _newton_line(k: int, residual: float, work: float) -> None:
+    """A static Newton iteration, for ``-v`` and run.log."""
+    log.debug("  newton %2d  |R| %.3e  |du . R| %.3e", k, residual, work)
 
 
 def run_static(run: Run) -> bool:
@@ -283,6 +331,8 @@ def run_path(run: Run) -> bool:
     tracker = _harmonic_tracker(run, continuation, resume) if run.harmonics is not None else None
     stopped, pending = None, None
     checkpoints = Checkpoints(run.comm)
+    progress = Progress(run, settings)
+    negative_before = resume[1] if resume else None
     watched = run.inertia or run.frequencies > 0
     points = (
         follow(continuation, run.stability(), locate=run.inertia, resume=resume,
@@ -295,9 +345,13 @@ def run_path(run: Run) -> bool:
         for critical in stable.critical:
             entry = _critical_point(run, critical, point.step)
             run.summary["limit_points"].append(entry)
+            _report_critical(run, entry, len(run.summary["limit_points"]))
             if scene.model == "surface" and (entry["kind"] == "bifurcation"
                                              or entry.get("wave_number", 0) > 0):
                 _surface_bifurcation(run, entry)
+        if stable.state is not None:
+            _report_stability(point.step, negative_before, stable.state.negative)
+            negative_before = stable.state.negative
         extra = {"negative_eigenvalues": stable.state.negative} if run.inertia else {}
         if run.switch_branch:
             extra["branch"] = point.branch
@@ -312,9 +366,11 @@ def run_path(run: Run) -> bool:
         modes = stable.state.modes if stable.state is not None else None
         run.record(point.step, point.x, point.load, point.iterations, extra, frequencies,
                    point.ds, modes, checkpoint=False)
+        progress.report(point, extra.get("negative_eigenvalues"),
+                        force=_critical_count(run) > known)
         pending = (point, stable.state.negative if stable.state is not None else None)
         if checkpoints.due(critical=_critical_count(run) > known):
-            _checkpoint(run, pending, key)
+            _checkpoint(run, pending, key, continuation)
             pending = None
         if control["stop_at_limit"] and any(c.kind == "limit" for c in stable.critical):
             stopped = f"stopped at the first limit point (step {point.step})"
@@ -325,17 +381,148 @@ def run_path(run: Run) -> bool:
             stopped = f"stopped at the first bifurcation (step {point.step})"
             break
     if pending is not None:
-        _checkpoint(run, pending, key)
+        _checkpoint(run, pending, key, continuation)
     run.summary["failed_increments"] += continuation.failed_increments
     run.summary["failures"] = [{"after_step": step, "step_length": ds, "reason": reason}
                                for step, ds, reason in continuation.failure_log]
     status = stopped or continuation.status
     run.summary["status"] = status
+    progress.report(None, None, force=True)
     log.info("path: %s", status)
+    criterion = stop_criterion(control)
+    run.summary["stop_criterion"] = criterion or f"max_steps = {control['max_steps']}"
+    run.summary["stop_criterion_met"] = not (criterion and status.startswith("reached max_steps"))
+    if not run.summary["stop_criterion_met"]:
+        log.warning("reached max_steps = %d before the stop criterion (%s): the path stops "
+                    "short of what the scene asks", control["max_steps"], criterion)
+    _critical_table(run)
     failed = status.startswith("stopped after")
     if failed:
         run.summary["error"] = status
     return not failed
+
+
+def stop_criterion(control: dict) -> str | None:
+    """What ``[path]`` asks the path to reach (None: only ``max_steps``)."""
+    asked = []
+    if control["stop_probe"] is not None and control["stop_value"] is not None:
+        asked.append(f"probe {control['stop_probe']} passing {control['stop_value']:.6g}")
+    if control["stop_load"] is not None:
+        asked.append(f"load {control['stop_load']:.6g}")
+    if control["max_arclength"] is not None:
+        asked.append(f"arclength {control['max_arclength']:.6g}")
+    if control["stop_at_limit"]:
+        asked.append("the first limit point")
+    if control["stop_at_bifurcation"]:
+        asked.append("the first bifurcation")
+    return " or ".join(asked) or None
+
+
+#: seconds between two progress lines on the console (``run.log`` has every step)
+PROGRESS_SECONDS = 3.0
+
+
+class Progress:
+    """A compact line on the console now and then: step, load, how far the stop criterion
+    is (the probe against its target, the load against ``stop_load``, ...)."""
+
+    def __init__(self, run: Run, settings, clock=time.perf_counter):
+        self.run, self.settings, self.clock = run, settings, clock
+        self.last: float | None = None
+        self.pending: str | None = None  # the latest line not shown yet
+
+    def report(self, point, negative: int | None, force: bool = False) -> None:
+        if point is not None:
+            self.pending = self.line(point, negative)
+        now = self.clock()
+        due = self.last is None or force or now - self.last >= PROGRESS_SECONDS
+        if due and self.pending is not None:
+            log.info(self.pending)
+            self.pending, self.last = None, now
+
+    def line(self, point, negative: int | None) -> str:
+        s, control = self.settings, self.run.scene.path_control
+        text = f"step {point.step:4d}/{s.max_steps}  load {point.load: .5e}"
+        if s.probe_target is not None and point.probe is not None:
+            text += (f"  {control['stop_probe']} {point.probe: .5e} -> {s.probe_target:.5e} "
+                     f"({_fraction(point.probe, s.probe_target)})")
+        elif s.target_load is not None:
+            text += f" -> {s.target_load:.5e} ({_fraction(point.load, s.target_load)})"
+        elif s.max_arclength is not None:
+            text += (f"  arclength {point.arclength:.4g} -> {s.max_arclength:.4g} "
+                     f"({_fraction(point.arclength, s.max_arclength)})")
+        else:
+            probes = self.run.summary["probes"]
+            text += "".join(f"  {k} {v: .5e}" for k, v in list(probes.items())[:2])
+        if negative is not None:
+            text += f"  negative {int(negative)}"
+        found = _critical_count(self.run)
+        if found:
+            text += f"  critical points {found}"
+        return text
+
+
+def _fraction(value: float, target: float) -> str:
+    return f"{100 * value / target:.0f} %" if target else "-"
+
+
+def _report_critical(run: Run, entry: dict, index: int) -> None:
+    """One line per critical point as it is located (console and run.log)."""
+    p_cl = _classical_pressure(run)
+    load = f"load {entry['load']:.6e}"
+    if p_cl is not None:
+        load += f" ({entry['load'] / p_cl:.4f} p_cl)"
+    probes = ", ".join(f"{k} {v:.6e}" for k, v in entry["probes"].items())
+    before, after = entry["negative_eigenvalues"]
+    wave = f", wave number {entry['wave_number']}" if "wave_number" in entry else ""
+    text = (f"critical point {index}: {entry['kind']} at step {entry['step']}, {load}, "
+            f"{probes}{wave}; negative eigenvalues {before} -> {after}")
+    if entry["located"]:
+        log.info(text)
+    else:
+        log.warning("%s; NOT located: %s", text, entry["not_located"])
+
+
+def _report_stability(step: int, before: int | None, negative: int) -> None:
+    """Warn when the path goes on along an unstable branch; say when it is stable again."""
+    if before is None or before == negative:
+        return
+    if before == 0 and negative > 0:
+        log.warning("from step %d the path follows an unstable branch (the tangent has %d "
+                    "negative eigenvalue(s)): a real structure would not stay on it", step,
+                    negative)
+    elif negative == 0:
+        log.info("from step %d the path is stable again", step)
+
+
+def _critical_table(run: Run) -> None:
+    """The critical points found (limit points and bifurcations, and the harmonic check's)."""
+    p_cl = _classical_pressure(run)
+    rows = [(e["kind"], e["step"], e["load"], e["located"],
+             "-" if "wave_number" not in e else str(e["wave_number"]),
+             "{} -> {}".format(*e["negative_eigenvalues"])) for e in run.summary["limit_points"]]
+    if run.harmonics is not None:
+        rows += [("bifurcation (harmonic check)", b["step"], b["load"], b["located"],
+                  str(b["n"]), "-") for b in run.summary.get("bifurcations", [])]
+    rows.sort(key=lambda r: (r[1], r[2]))
+    if not rows:
+        log.info("critical points: none found%s", "" if run.inertia or run.harmonics is not None
+                 else " ([stability] inertia is off: none were looked for)")
+        return
+    log.info("critical points (%d):", len(rows))
+    header = f"  {'#':>2}  {'kind':<28} {'step':>5}  {'load':>13}"
+    header += f"  {'load/p_cl':>9}" if p_cl is not None else ""
+    log.info("%s  %-7s  %-4s  %s", header, "located", "n", "negative")
+    for i, (kind, step, load, located, n, negative) in enumerate(rows, start=1):
+        line = f"  {i:>2}  {kind:<28} {step:>5}  {load: .6e}"
+        line += f"  {load / p_cl:9.4f}" if p_cl is not None else ""
+        log.info("%s  %-7s  %-4s  %s", line, "yes" if located else "NO", n, negative)
+
+
+def _classical_pressure(run: Run) -> float | None:
+    from fenics_kl.solvers.harmonics import classical_pressure
+
+    return classical_pressure(run.scene)
 
 
 #: number of buckling loads a buckling analysis reports
@@ -467,21 +654,27 @@ def _critical_count(run: Run) -> int:
     return len(run.summary["limit_points"]) + len(run.summary.get("bifurcations", []))
 
 
-def _checkpoint(run: Run, pending, key: str) -> None:
+def _checkpoint(run: Run, pending, key: str, continuation) -> None:
     point, negative = pending
     run.checkpoint()
-    save_path_state(run.out, run.comm, point, negative, key)
+    counters = {"newton_iterations": run.summary["newton_iterations"],
+                "failed_increments": run.summary["failed_increments"]
+                + continuation.failed_increments}
+    save_path_state(run.out, run.comm, point, negative, key, counters)
 
 
 def _resume(run: Run, key: str):
     """Saved point of an interrupted run in ``run.out``; rows and summary cut back to it."""
-    point, negative = load_path_state(run.out, run.comm, run.problem, key)
+    point, negative, counters = load_path_state(run.out, run.comm, run.problem, key)
+    previous = read_summary(run.out, run.comm) or {}
     rows = [row for row in run.writer.read_rows() if row["step"] <= point.step]
     run.writer.restart(rows)
-    previous = json.loads((run.out / "summary.json").read_text()) if run.comm.rank == 0 else None
-    previous = run.comm.bcast(previous, root=0)
     for name in ("newton_iterations", "failed_increments"):
-        run.summary[name] = previous.get(name, 0)
+        # the totals at the checkpoint (a later summary counts the steps redone now too)
+        run.summary[name] = counters.get(name, previous.get(name, 0))
+    run.previous_sessions = list(previous.get("wall_time_sessions_s")
+                                 or [previous.get("wall_time_s") or 0.0])
+    run.restored = True
     run.summary["limit_points"] = [p for p in previous.get("limit_points", [])
                                    if p["step"] <= point.step]
     if "bifurcations" in run.summary:
@@ -511,6 +704,13 @@ def _critical_point(run: Run, critical, step: int) -> dict:
         "step": step,
         "located": not critical.interpolated,
     }
+    if critical.interpolated:
+        low, high = sorted(critical.load_bracket)
+        entry["not_located"] = (
+            f"a corrector failed inside the bracket of loads {low:.6g} to {high:.6g} (a nearly "
+            "singular augmented system, e.g. two critical points close together); the load is "
+            "the linear interpolation of the crossing eigenvalue's zero between converged "
+            "states; a smaller [path] max_step resolves it")
     revolution = run.scene.model == "surface" and run.scene.geometry["kind"] in REVOLUTION_KINDS
     if revolution and critical.mode is not None:
         entry["wave_number"] = circumferential_wave_number(run.model.u.function_space,
@@ -538,10 +738,33 @@ ANALYSES = {"static": run_static, "modal": run_modal, "path": run_path,
             "buckling": run_buckling}
 
 
-def run_scene(scene: Scene, out: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
-              resume: bool = False) -> dict:
-    """Compute a scene and write its results into ``out`` (``resume``: continue the path
-    saved there by an interrupted run)."""
+@dataclass
+class OutputFolder:
+    """An output folder checked for a run and locked by it (:func:`claim_output`)."""
+
+    path: Path
+    lock: FolderLock | None
+    #: set when a resumed run has nothing left to do: why (the folder is left as it is)
+    nothing_to_do: str | None = None
+    #: the summary of the run a resume continues
+    previous: dict | None = None
+
+    def release(self) -> None:
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
+
+
+def claim_output(scene: Scene, out: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
+                 resume: bool = False, overwrite: bool = False) -> OutputFolder:
+    """Check ``out`` for a run of ``scene`` and take its lock (collective).
+
+    Refused, with nothing written: a folder another run holds (:class:`FolderError`); a new
+    run into a folder holding results, unless ``overwrite`` (which then removes them); a
+    resume without a saved state of this scene and rank count (:class:`ResumeError`). A
+    resume of a run that is complete returns with ``nothing_to_do`` set and no lock taken.
+    """
+    out = Path(out)
     if scene.analysis not in ANALYSES:
         raise SceneError(
             f"{scene.path}: scene.analysis: {scene.analysis!r} is not available in this version; "
@@ -549,10 +772,72 @@ def run_scene(scene: Scene, out: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         )
     if resume and scene.analysis != "path":
         raise SceneError(f"{scene.path}: scene.analysis: --resume continues path analyses only")
-    run = Run(scene, Path(out), comm, resume)
-    converged = False
+    holder = lock_holder(out, comm)
+    if holder is not None:
+        raise FolderError(f"{out}: in use by another run ({holder}); wait for it to end or "
+                          "choose another --out")
+    previous = None
+    if resume:
+        saved_scalars(out, comm, scene_hash(scene.raw))
+        previous = read_summary(out, comm)
+        done = _complete(scene, previous)
+        if done is not None:
+            return OutputFolder(out, None, done, previous)
+    else:
+        present = comm.bcast(holds_results(out) if comm.rank == 0 else None, root=0)
+        if present and not overwrite:
+            previous = read_summary(out, comm) or {}
+            what = f" of scene {previous['scene']!r}" if "scene" in previous else ""
+            raise FolderError(f"{out}: holds the results{what} of an earlier run; pass "
+                              "--overwrite to replace them, --resume to continue a path run, "
+                              "or choose another --out")
+    lock = FolderLock(out, comm)
+    lock.acquire()
+    if overwrite and not resume and comm.rank == 0:
+        remove_results(out)
+    comm.barrier()
+    return OutputFolder(out, lock, None, previous)
+
+
+def _complete(scene: Scene, previous: dict | None) -> str | None:
+    """Why the run ``previous`` summarises has nothing left to do (None: it has)."""
+    if previous is None or not previous.get("converged"):
+        return None
+    steps, max_steps = previous.get("steps", 0), scene.path_control["max_steps"]
+    if previous.get("stop_criterion_met") is False and steps < max_steps:
+        return None  # it stopped at max_steps; this scene allows more
+    status = previous.get("status", "complete")
+    if previous.get("stop_criterion_met") is False:
+        return (f"the run is complete up to max_steps = {steps} ({status}), short of its stop "
+                f"criterion ({previous.get('stop_criterion')}): raise [path] max_steps in the "
+                "scene to go on")
+    return f"the run is complete ({status}); nothing to do"
+
+
+def run_scene(scene: Scene, out: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
+              resume: bool = False, overwrite: bool = False,
+              folder: OutputFolder | None = None) -> dict:
+    """Compute a scene and write its results into ``out`` (``resume``: continue the path
+    saved there by an interrupted run; ``overwrite``: replace the results a folder holds).
+
+    ``folder``: ``out`` already claimed by :func:`claim_output` (the caller releases it);
+    otherwise it is claimed and released here. A resume with nothing to do returns the
+    summary on disk and changes nothing.
+    """
+    own = folder is None
+    if own:
+        folder = claim_output(scene, out, comm, resume, overwrite)
     try:
-        converged = ANALYSES[scene.analysis](run)
+        if folder.nothing_to_do is not None:
+            log.info("%s: %s", out, folder.nothing_to_do)
+            return folder.previous
+        run = Run(scene, Path(out), comm, resume)
+        converged = False
+        try:
+            converged = ANALYSES[scene.analysis](run)
+        finally:
+            summary = run.finish(converged)
     finally:
-        summary = run.finish(converged)
+        if own:
+            folder.release()
     return summary

@@ -1,7 +1,11 @@
 """Command line: ``fenics-kl run [SCENE] [--out DIR]`` and ``fenics-kl describe SCENE``.
 
-Bad input ends with one line on stderr naming the file, the key and what is allowed, and
-exit code 2; no traceback.
+Exit codes: 0 done (also a resume with nothing left to do); 1 the analysis failed, or the
+output folder was refused (in use by another run, holding other results, no resumable state
+for this scene), with nothing written; 2 bad input: one line on stderr naming the file, the
+key and what is allowed, no traceback; 3 a path run reached ``max_steps`` before the stop
+criterion its scene asks for (its results are complete up to there: raise ``max_steps`` and
+``--resume``); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -25,9 +29,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=None, help="output folder (default: results/NAME)")
     run.add_argument("--resume", metavar="DIR", default=None,
                      help="continue the interrupted path run saved in DIR (its output folder)")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace the results the output folder holds (else refused)")
     level = run.add_mutually_exclusive_group()
     level.add_argument("-q", "--quiet", action="store_true", help="errors only")
-    level.add_argument("-v", "--verbose", action="store_true", help="Newton iterations too")
+    level.add_argument("-v", "--verbose", action="store_true",
+                       help="every step, Newton (SNES) iterations and time per phase")
     describe = commands.add_parser("describe", help="what a scene builds, without solving")
     describe.add_argument("scene", nargs="?")
     return parser
@@ -61,12 +68,37 @@ def _configure_logging(out: Path, quiet: bool, verbose: bool, rank: int,
     logger.addHandler(logfile)
 
 
+#: exit code of a path run that reached max_steps before its stop criterion
+INCOMPLETE = 3
+
+
+def _verbose_solvers() -> None:
+    """``-v``: every SNES iteration of the path correctors (PETSc's monitor, printed by
+    rank 0; static Newton iterations are logged by the analysis)."""
+    from petsc4py import PETSc
+
+    options = PETSc.Options()
+    if not options.hasName("continuation_snes_monitor"):
+        options.setValue("continuation_snes_monitor", "")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from fenics_kl.analyses import AnalysisError
-    from fenics_kl.output.state import ResumeError
+    from fenics_kl.output.state import FolderError, ResumeError
 
+    folder = None
     try:
+        if args.command == "run" and args.resume is not None:
+            if args.overwrite:
+                print("fenics-kl: --overwrite starts a new run and --resume continues one: "
+                      "give one of them", file=sys.stderr)
+                return 2
+            if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
+                print(f"fenics-kl: --out {args.out} and --resume {args.resume} name different "
+                      "folders: a resumed run writes into the folder it resumes (drop --out)",
+                      file=sys.stderr)
+                return 2
         scene = _read(args.scene)
         from mpi4py import MPI
 
@@ -76,23 +108,41 @@ def main(argv: list[str] | None = None) -> int:
             if MPI.COMM_WORLD.rank == 0:
                 print(describe(scene))
             return 0
-        from fenics_kl.analyses import run_scene
+        from fenics_kl.analyses import claim_output, run_scene
 
         out = Path(args.resume or args.out or Path("results") / scene.name)
-        _configure_logging(out, args.quiet, args.verbose, MPI.COMM_WORLD.rank, args.resume)
-        summary = run_scene(scene, out, resume=args.resume is not None)
+        resume = args.resume is not None
+        # every check on the folder before anything is written into it
+        folder = claim_output(scene, out, resume=resume, overwrite=args.overwrite)
+        if folder.nothing_to_do is not None:
+            if MPI.COMM_WORLD.rank == 0 and not args.quiet:
+                print(f"fenics-kl: {out}: {folder.nothing_to_do}")
+            incomplete = (folder.previous or {}).get("stop_criterion_met") is False
+            return INCOMPLETE if incomplete else 0
+        _configure_logging(out, args.quiet, args.verbose, MPI.COMM_WORLD.rank, resume)
+        if args.verbose:
+            _verbose_solvers()
+        summary = run_scene(scene, out, resume=resume, folder=folder)
     except SceneError as error:
         print(f"fenics-kl: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("fenics-kl: interrupted; completed steps are in the output folder", file=sys.stderr)
         return 130
-    except (AnalysisError, ResumeError) as error:
+    except (AnalysisError, ResumeError, FolderError) as error:
         print(f"fenics-kl: {error}", file=sys.stderr)
         return 1
+    finally:
+        if folder is not None:
+            folder.release()
     if not summary["converged"]:
         print(f"fenics-kl: {summary.get('error', 'the analysis did not converge')}; "
               f"completed steps are in {out}", file=sys.stderr)
         return 1
+    if summary.get("stop_criterion_met") is False:
+        print(f"fenics-kl: reached max_steps = {summary['steps']} before the stop criterion "
+              f"({summary['stop_criterion']}); the results in {out} stop short: raise [path] "
+              f"max_steps in the scene and --resume {out} to go on", file=sys.stderr)
+        return INCOMPLETE
     logging.getLogger("fenics_kl").info("results in %s", out)
     return 0
