@@ -299,6 +299,49 @@ def point_load_dofs(V: fem.FunctionSpace, position, force) -> tuple[np.ndarray, 
     return (local * bs + np.arange(bs)).astype(np.int32), np.asarray(force, dtype=float)
 
 
+#: how far from the mesh node that carries it a point load may lie: this fraction of the size
+#: (largest vertex distance) of the cells around that node
+POINT_LOAD_TOLERANCE = 0.01
+
+
+def check_point_load(V: fem.FunctionSpace, position, force, dirichlet, where: str) -> None:
+    """Refuse (:class:`SceneError`, ``where`` naming the load entry) a point load farther than
+    :data:`POINT_LOAD_TOLERANCE` times the local cell size from the nearest dof node (over all
+    ranks), or with a force component on a displacement the boundary conditions fix there (it
+    would vanish)."""
+    comm = V.mesh.comm
+    owned = V.dofmap.index_map.size_local
+    coordinates = V.tabulate_dof_coordinates()[:owned]
+    distance = np.linalg.norm(coordinates - np.asarray(position, dtype=float), axis=1)
+    local = int(np.argmin(distance)) if owned else -1
+    best = distance[local] if owned else np.inf
+    winner = comm.allreduce((best, comm.rank), op=MPI.MINLOC)[1]
+    found = None
+    if comm.rank == winner:
+        cells = np.flatnonzero((V.dofmap.list == local).any(axis=1))
+        corners = V.mesh.geometry.x[V.mesh.geometry.dofmap[cells]]  # (cells, nodes, 3)
+        size = float(np.linalg.norm(corners[:, :, None] - corners[:, None], axis=-1).max())
+        bs = V.dofmap.index_map_bs
+        fixed = sorted({int(d) - local * bs for bc in dirichlet for d in bc.dof_indices()[0]
+                        if local * bs <= d < (local + 1) * bs})
+        found = (float(best), coordinates[local].tolist(), size, fixed)
+    distance, node, size, fixed = comm.bcast(found, root=winner)
+    node_text = "[" + ", ".join(f"{c:.6g}" for c in node) + "]"
+    tolerance = POINT_LOAD_TOLERANCE * size
+    if distance > tolerance:
+        raise SceneError(f"{where}.position: {list(position)} is {distance:.4g} from the nearest "
+                         f"mesh node {node_text}; a point load acts at a node and must lie "
+                         f"within {tolerance:.3g} of it ({POINT_LOAD_TOLERANCE:g} x the cell "
+                         f"size {size:.3g} there)")
+    lost = [c for c in fixed if force[c] != 0.0]
+    if lost:
+        effect = ("vanish" if all(force[c] == 0.0 for c in range(len(force)) if c not in lost)
+                  else f"lose its {', '.join('xyz'[c] for c in lost)} component")
+        raise SceneError(f"{where}.force: the node {node_text} has its "
+                         f"{', '.join('xyz'[c] for c in fixed)} displacement fixed by the "
+                         f"boundary conditions; the force {list(force)} would {effect} there")
+
+
 # -- the model from a scene -------------------------------------------------------------------
 def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
     """The surface :class:`ShellModel` of a validated scene (``fenics_kl.scene``): mesh,
@@ -328,6 +371,9 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
     log = [f"{name}: {condition}" for name, condition in scene.boundary.items()]
 
     def point_load(entry, u, force):
+        index = next(i for i, e in enumerate(scene.loads["point"]) if e is entry)
+        check_point_load(disc.V, entry["position"], entry["force"], conditions.dirichlet,
+                         f"{scene.path}: loads.point[{index}]")
         return point_load_dofs(disc.V, entry["position"], force)
 
     def line_load(entry, u, force):
