@@ -82,6 +82,14 @@ def _verbose_solvers() -> None:
         options.setValue("continuation_snes_monitor", "")
 
 
+def _error(error: Exception) -> None:
+    """The one line of a refused command (once under MPI: every rank raises the same)."""
+    from mpi4py import MPI
+
+    if MPI.COMM_WORLD.rank == 0:
+        print(f"fenics-kl: {error}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from fenics_kl.analyses import AnalysisError
@@ -124,13 +132,13 @@ def main(argv: list[str] | None = None) -> int:
             _verbose_solvers()
         summary = run_scene(scene, out, resume=resume, folder=folder)
     except SceneError as error:
-        print(f"fenics-kl: {error}", file=sys.stderr)
+        _error(error)
         return 2
     except KeyboardInterrupt:
         print("fenics-kl: interrupted; completed steps are in the output folder", file=sys.stderr)
         return 130
     except (AnalysisError, ResumeError, FolderError) as error:
-        print(f"fenics-kl: {error}", file=sys.stderr)
+        _error(error)
         return 1
     finally:
         if folder is not None:

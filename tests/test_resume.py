@@ -3,6 +3,7 @@ continues from the last saved state to the same path as an uninterrupted run."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -77,3 +78,140 @@ def test_checkpoints_at_the_start_at_critical_points_and_once_a_second():
         clock[0] += advance
         due.append(checkpoints.due(critical))
     assert due == [True, False, True, False, True, False]
+
+
+# -- the output folder: a refused command changes nothing, a folder in use is refused ---------
+def _hashes(folder) -> dict[str, str]:
+    """sha256 of every file under ``folder`` by relative path."""
+    import hashlib
+
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _one_line(result) -> str:
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.stderr + result.stdout, result.stderr
+    return lines[0]
+
+
+def _scene_copy(tmp_path, name: str, **path_keys) -> str:
+    """``scenes/NAME.toml`` with ``[path]`` keys replaced, written into ``tmp_path``."""
+    import tomllib
+
+    data = tomllib.loads((SCENES / f"{name}.toml").read_text())
+    data["path"] = {**data.get("path", {}), **path_keys}
+    target = tmp_path / f"{name}-{'-'.join(f'{k}{v}' for k, v in path_keys.items())}.toml"
+    target.write_text(_toml(data))
+    return str(target)
+
+
+def _toml(data: dict) -> str:
+    """A TOML writer for scene dicts (tables of scalars, lists and inline tables)."""
+    import json
+
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return json.dumps(v)
+
+    return "".join(f"[{table}]\n" + "".join(f"{k} = {value(v)}\n" for k, v in keys.items())
+                   + "\n" for table, keys in data.items())
+
+
+def test_refused_commands_leave_a_finished_folder_byte_identical(tmp_path):
+    out = tmp_path / "cap4"
+    fenics_kl("run", str(SCENES / "cap-lambda4.toml"), "--out", str(out), "-q")
+    before = _hashes(out)
+    assert "summary.json" in before and any(k.startswith("state/") for k in before)
+
+    other = fenics_kl("run", str(SCENES / "cap-lambda5.toml"), "--resume", str(out),
+                      check=False)
+    assert other.returncode == 1 and "different scene" in _one_line(other)
+    assert _hashes(out) == before
+
+    again = fenics_kl("run", str(SCENES / "cap-lambda4.toml"), "--out", str(out), check=False)
+    assert again.returncode == 1 and "--overwrite" in _one_line(again)
+    assert _hashes(out) == before
+
+    elsewhere = tmp_path / "elsewhere"
+    both = fenics_kl("run", str(SCENES / "cap-lambda4.toml"), "--resume", str(out),
+                     "--out", str(elsewhere), check=False)
+    assert both.returncode == 2 and "--out" in _one_line(both)
+    assert _hashes(out) == before and not elsewhere.exists()
+
+    done = fenics_kl("run", str(SCENES / "cap-lambda4.toml"), "--resume", str(out))
+    assert "nothing to do" in done.stdout and done.stderr == ""
+    assert _hashes(out) == before
+
+    # --overwrite replaces the results: a fresh run (no resume state of the old one left)
+    fenics_kl("run", str(SCENES / "cap-lambda5.toml"), "--out", str(out), "--overwrite", "-q")
+    summary, rows = read_results(out)
+    assert summary["scene"] == "cap-lambda5" and "resumed_from_step" not in summary
+    assert len(rows) == summary["steps"] + 1
+
+
+def test_a_folder_in_use_is_refused_and_a_killed_runs_lock_blocks_nobody(tmp_path):
+    scene = str(SCENES / "cap-lambda5.toml")
+    out = tmp_path / "cap5"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "fenics_kl", "run", scene, "--out", str(out), "-q"],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT,
+    )
+    deadline = time.monotonic() + 300
+    csv = out / "path.csv"
+    while time.monotonic() < deadline and process.poll() is None:
+        if csv.exists() and len(csv.read_text().splitlines()) > 40:  # past the first limit
+            break
+        time.sleep(0.05)
+    assert process.poll() is None, "the run ended before a second one could try"
+    for args in (["--out", str(out), "--overwrite"], ["--resume", str(out)]):
+        second = fenics_kl("run", scene, *args, check=False)
+        line = _one_line(second)
+        assert second.returncode == 1 and "in use" in line and f"pid {process.pid}" in line
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert (out / "run.lock").exists()  # left behind by the killed run: stale
+    killed = json.loads((out / "summary.json").read_text())
+    assert killed["wall_time_s"] > 0
+
+    fenics_kl("run", scene, "--resume", str(out), "-q")
+    summary, rows = read_results(out)
+    assert summary["converged"] and summary["resumed_from_step"] > 0
+    assert len(rows) == summary["steps"] + 1 and [r["step"] for r in rows] == list(
+        range(len(rows)))  # one writer: every step once, in order
+    # the wall time of the killed run plus that of the resumed one
+    first, resumed = summary["wall_time_sessions_s"]
+    assert first == pytest.approx(killed["wall_time_s"], rel=1e-12)
+    assert summary["wall_time_s"] == pytest.approx(first + resumed, rel=1e-12)
+    assert summary["wall_time_s"] >= killed["wall_time_s"]
+    assert not (out / "run.lock").exists()  # released at the end
+
+
+def test_max_steps_before_the_stop_criterion_exits_3_and_resumes_with_more(tmp_path):
+    reference = tmp_path / "full"
+    fenics_kl("run", str(SCENES / "cap-lambda4.toml"), "--out", str(reference), "-q")
+    _, full = read_results(reference)
+    out = tmp_path / "short"
+    short = fenics_kl("run", _scene_copy(tmp_path, "cap-lambda4", max_steps=20), "--out",
+                      str(out), "-q", check=False)
+    line = _one_line(short)
+    assert short.returncode == 3 and "max_steps = 20" in line and "w_apex" in line
+    summary, rows = read_results(out)
+    assert summary["stop_criterion_met"] is False and len(rows) == 21
+    before = _hashes(out)
+    again = fenics_kl("run", _scene_copy(tmp_path, "cap-lambda4", max_steps=20), "--resume",
+                      str(out), check=False)
+    assert again.returncode == 3 and "max_steps" in again.stdout and _hashes(out) == before
+    # a larger max_steps continues the same path to the stop criterion
+    fenics_kl("run", str(SCENES / "cap-lambda4.toml"), "--resume", str(out), "-q")
+    summary, rows = read_results(out)
+    assert summary["stop_criterion_met"] and summary["resumed_from_step"] == 20
+    assert len(rows) == len(full)
+    for a, b in zip(rows, full, strict=True):
+        for key in a:
+            assert a[key] == pytest.approx(b[key], rel=1e-8, abs=1e-12), key
