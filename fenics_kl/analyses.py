@@ -510,11 +510,12 @@ def _critical_table(run: Run) -> None:
                  else " ([stability] inertia is off: none were looked for)")
         return
     log.info("critical points (%d):", len(rows))
-    header = f"  {'#':>2}  {'kind':<28} {'step':>5}  {'load':>13}"
+    width = max(len(row[0]) for row in rows)
+    header = f"  {'#':>2}  {'kind':<{width}} {'step':>5}  {'load':>13}"
     header += f"  {'load/p_cl':>9}" if p_cl is not None else ""
     log.info("%s  %-7s  %-4s  %s", header, "located", "n", "negative")
     for i, (kind, step, load, located, n, negative) in enumerate(rows, start=1):
-        line = f"  {i:>2}  {kind:<28} {step:>5}  {load: .6e}"
+        line = f"  {i:>2}  {kind:<{width}} {step:>5}  {load: .6e}"
         line += f"  {load / p_cl:9.4f}" if p_cl is not None else ""
         log.info("%s  %-7s  %-4s  %s", line, "yes" if located else "NO", n, negative)
 

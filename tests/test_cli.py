@@ -3,7 +3,9 @@ writes the results contract of docs/scenes.md."""
 
 from __future__ import annotations
 
+import json
 import math
+import re
 
 from conftest import fenics_kl, read_results
 
@@ -44,3 +46,43 @@ def _approx(value):
     import pytest
 
     return pytest.approx(value, rel=0.01)
+
+
+def test_critical_points_are_reported_as_they_are_located(tmp_path):
+    """Console and run.log: a line per located critical point, the unstable-branch warning, a
+    final table; cap-lambda5 has two limit points (the paper's Table 4: 0.6168 and 0.2846 p_cl,
+    within 1 %, as in test_default_run_writes_the_contract)."""
+    from conftest import SCENES
+
+    out = tmp_path / "cap5"
+    result = fenics_kl("run", str(SCENES / "cap-lambda5.toml"), "--out", str(out))
+    log = (out / "run.log").read_text()
+    stamp = re.compile(r"^\d{4}-\d\d-\d\d \S+ ", re.M)  # run.log's time stamps
+    assert len(stamp.findall(log)) == len(log.splitlines())
+    pattern = re.compile(r"critical point (\d): limit at step (\d+), load (\S+) ")
+    for text in (result.stdout, stamp.sub("", log)):
+        found = pattern.findall(text)
+        assert [int(i) for i, _, _ in found] == [1, 2]
+        assert [float(load) / P_CL for _, _, load in found] == [_approx(0.6168), _approx(0.2846)]
+        assert "follows an unstable branch" in text and "stable again" in text
+        table = text[text.index("critical points (2):"):].splitlines()[2:4]
+        assert [line.split()[1] for line in table] == ["limit", "limit"]
+        assert [float(line.split()[3]) / P_CL for line in table] == [_approx(0.6168),
+                                                                    _approx(0.2846)]
+    # compact progress on the console, every step in run.log
+    assert "compiling forms" in result.stdout.splitlines()[1]
+    assert "-> 1.51370e-02" in result.stdout  # the probe against its stop value
+    steps = json.loads((out / "summary.json").read_text())["steps"]
+    assert len(re.findall(r"^step +\d+ +load", stamp.sub("", log), re.M)) == steps + 1
+
+
+def test_verbose_shows_solver_iterations_and_phase_times(tmp_path):
+    from conftest import SCENES
+
+    out = tmp_path / "cap4"
+    result = fenics_kl("run", str(SCENES / "cap-lambda4.toml"), "--out", str(out), "-v")
+    assert "SNES Function norm" in result.stdout
+    assert re.search(r"times: build \S+ s, compile \S+ s, output \S+ s, solve \S+ s",
+                     result.stdout)
+    quiet = fenics_kl("run", str(SCENES / "cap-lambda4.toml"), "--out", str(tmp_path / "q"))
+    assert "SNES Function norm" not in quiet.stdout and "newton" not in quiet.stdout
