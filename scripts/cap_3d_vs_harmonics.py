@@ -57,9 +57,10 @@ def warm_run(name: str, out: Path, path_like: str | None = None,
     run's own compilation time is reported: ~0 when the forms were in the cache."""
     from fenics_kl.analyses import run_scene
 
-    first = run_scene(scene(name, path_like), out / "first") if compile_first else None
+    first = (run_scene(scene(name, path_like), out / "first", overwrite=True)
+             if compile_first else None)
     start = time.perf_counter()
-    summary = run_scene(scene(name, path_like), out / "timed")
+    summary = run_scene(scene(name, path_like), out / "timed", overwrite=True)
     jit = (first or summary)["jit_time_s"]
     return time.perf_counter() - start, jit, summary
 

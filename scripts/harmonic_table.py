@@ -60,7 +60,7 @@ def run(shallowness: int, out: Path) -> float:
     from fenics_kl.scene import load_scene
 
     start = time.perf_counter()
-    run_scene(load_scene(scene_path(shallowness)), out)
+    run_scene(load_scene(scene_path(shallowness)), out, overwrite=True)
     return time.perf_counter() - start
 
 

@@ -51,7 +51,7 @@ def critical(shallowness: float, amplitude: float, out: Path) -> dict:
     cap = scene(shallowness, amplitude)
     p_cl = classical_pressure(cap)
     start = time.perf_counter()
-    summary = run_scene(cap, out / cap.name)
+    summary = run_scene(cap, out / cap.name, overwrite=True)
     limits = [p["load"] / p_cl for p in summary["limit_points"] if p["kind"] == "limit"]
     found = [b for b in summary["bifurcations"] if b["n"] > 0]
     limit = limits[0] if limits else math.nan
