@@ -67,8 +67,8 @@ class Run:
                  "10-60 s for a surface model)...")
         self.problem = ShellProblem(self.model)
         self.timings["compile"] = self.problem.jit_time
-        log.info("forms ready in %.1f s; %d dofs on %d rank(s)", self.problem.jit_time,
-                 self.problem.size, comm.size)
+        log.info("residual and tangent compiled in %.1f s; %d dofs on %d rank(s)",
+                 self.problem.jit_time, self.problem.size, comm.size)
         self.frequencies = scene.stability["frequencies"]
         self.inertia = scene.stability["inertia"] and scene.analysis == "path"
         columns = ["step", "load", *[p.name for p in self.model.probes]]
@@ -603,9 +603,18 @@ def _harmonic_check(run: Run, tracker, point) -> dict:
     for crossing in found:
         state = crossing.point or point
         run.problem.set_state(state.x, state.load)
-        _add_bifurcation(run, {"load": crossing.load, "n": crossing.n, "step": point.step,
-                               "located": crossing.refined, "probes": run.probe_values()})
-        log.info("harmonic n = %d loses stability at load %.8g", crossing.n, crossing.load)
+        entry = {"load": crossing.load, "n": crossing.n, "step": point.step,
+                 "located": crossing.refined, "probes": run.probe_values()}
+        if not crossing.refined:
+            low, high = sorted(crossing.load_bracket)
+            entry["not_located"] = (
+                f"the refinement between loads {low:.6g} and {high:.6g} did not converge; the "
+                "load is the linear interpolation of the harmonic's lowest omega^2")
+        _add_bifurcation(run, entry)
+        where = "" if crossing.refined else f" (NOT located: {entry['not_located']})"
+        log.warning("harmonic n = %d loses stability at load %.8g (step %d)%s: beyond it the "
+                    "axisymmetric path is unstable to that mode", crossing.n, crossing.load,
+                    point.step, where)
     return {f"omega2_n{n}": spectrum.lowest for n, spectrum in spectra.items()}
 
 

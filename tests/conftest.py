@@ -52,7 +52,12 @@ def run_scene(tmp_path):
         path = Path(scene)
         if not path.is_absolute() and not path.exists():
             path = SCENES / f"{scene}.toml"
-        out = out or tmp_path / f"{path.stem}-n{ranks}"
+        if out is None:  # a folder of its own (a run into one holding results is refused)
+            out = tmp_path / f"{path.stem}-n{ranks}"
+            for k in range(1, 100):
+                if not out.exists():
+                    break
+                out = tmp_path / f"{path.stem}-n{ranks}-{k}"
         fenics_kl("run", str(path), "--out", str(out), "-q", *extra, ranks=ranks)
         return read_results(out)
 
