@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             incomplete = (folder.previous or {}).get("stop_criterion_met") is False
             return INCOMPLETE if incomplete else 0
         _configure_logging(out, args.quiet, args.verbose, MPI.COMM_WORLD.rank, resume)
-        if args.verbose:
+        if args.verbose and scene.analysis == "path":
             _verbose_solvers()
         summary = run_scene(scene, out, resume=resume, folder=folder)
     except SceneError as error:
