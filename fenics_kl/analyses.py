@@ -456,7 +456,9 @@ class Progress:
             text += "".join(f"  {k} {v: .5e}" for k, v in list(probes.items())[:2])
         if negative is not None:
             text += f"  negative {int(negative)}"
-        found = _critical_count(self.run)
+        run = self.run  # the surface model lists its bifurcations twice: count them once
+        found = len(run.summary["limit_points"]) + (
+            len(run.summary.get("bifurcations", [])) if run.harmonics is not None else 0)
         if found:
             text += f"  critical points {found}"
         return text
