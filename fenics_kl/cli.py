@@ -82,7 +82,7 @@ def _verbose_solvers() -> None:
         options.setValue("continuation_snes_monitor", "")
 
 
-def _error(error: Exception) -> None:
+def _error(error: Exception | str) -> None:
     """The one line of a refused command (once under MPI: every rank raises the same)."""
     from mpi4py import MPI
 
@@ -99,13 +99,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run" and args.resume is not None:
             if args.overwrite:
-                print("fenics-kl: --overwrite starts a new run and --resume continues one: "
-                      "give one of them", file=sys.stderr)
+                _error("--overwrite starts a new run and --resume continues one: give one "
+                       "of them")
                 return 2
             if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
-                print(f"fenics-kl: --out {args.out} and --resume {args.resume} name different "
-                      "folders: a resumed run writes into the folder it resumes (drop --out)",
-                      file=sys.stderr)
+                _error(f"--out {args.out} and --resume {args.resume} name different folders: "
+                       "a resumed run writes into the folder it resumes (drop --out)")
                 return 2
         scene = _read(args.scene)
         from mpi4py import MPI
