@@ -15,6 +15,7 @@ a final table of the critical points; ``run.log`` (and ``-v``) gets every step a
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +41,16 @@ from fenics_kl.scene import Scene, SceneError
 from fenics_kl.solvers import newton
 
 log = logging.getLogger("fenics_kl")
+
+
+#: set (e.g. by a SIGINT handler) to stop a path run after its current step, with a checkpoint
+#: there: the run ends with KeyboardInterrupt and ``--resume`` continues from that step
+STOP_REQUESTED = threading.Event()
+
+
+def stop_requested(comm: MPI.Comm) -> bool:
+    """Whether any rank was asked to stop (collective)."""
+    return bool(comm.allreduce(STOP_REQUESTED.is_set(), op=MPI.LOR))
 
 
 class AnalysisError(RuntimeError):
@@ -369,9 +380,13 @@ def run_path(run: Run) -> bool:
         progress.report(point, extra.get("negative_eigenvalues"),
                         force=_critical_count(run) > known)
         pending = (point, stable.state.negative if stable.state is not None else None)
-        if checkpoints.due(critical=_critical_count(run) > known):
+        interrupted = stop_requested(run.comm)
+        if interrupted or checkpoints.due(critical=_critical_count(run) > known):
             _checkpoint(run, pending, key, continuation)
             pending = None
+        if interrupted:
+            log.warning("interrupted at step %d (checkpoint saved there)", point.step)
+            raise KeyboardInterrupt
         if control["stop_at_limit"] and any(c.kind == "limit" for c in stable.critical):
             stopped = f"stopped at the first limit point (step {point.step})"
             break

@@ -5,7 +5,7 @@ output folder was refused (in use by another run, holding other results, no resu
 for this scene), with nothing written; 2 bad input: one line on stderr naming the file, the
 key and what is allowed, no traceback; 3 a path run reached ``max_steps`` before the stop
 criterion its scene asks for (its results are complete up to there: raise ``max_steps`` and
-``--resume``); 130 interrupted.
+``--resume``); 130 interrupted (a first Ctrl-C stops a path run after its current step).
 """
 
 from __future__ import annotations
@@ -82,6 +82,22 @@ def _verbose_solvers() -> None:
         options.setValue("continuation_snes_monitor", "")
 
 
+def _stop_after_the_step() -> None:
+    """A first Ctrl-C (SIGINT) stops a path run after its current step, with a checkpoint
+    there; a second stops it at once (inside a solver callback, PETSc would turn the
+    interrupt into a failed increment)."""
+    import signal
+
+    from fenics_kl.analyses import STOP_REQUESTED
+
+    def handler(signum, frame):
+        if STOP_REQUESTED.is_set():
+            raise KeyboardInterrupt
+        STOP_REQUESTED.set()
+
+    signal.signal(signal.SIGINT, handler)
+
+
 def _error(error: Exception | str) -> None:
     """The one line of a refused command (once under MPI: every rank raises the same)."""
     from mpi4py import MPI
@@ -127,8 +143,10 @@ def main(argv: list[str] | None = None) -> int:
             incomplete = (folder.previous or {}).get("stop_criterion_met") is False
             return INCOMPLETE if incomplete else 0
         _configure_logging(out, args.quiet, args.verbose, MPI.COMM_WORLD.rank, resume)
-        if args.verbose and scene.analysis == "path":
-            _verbose_solvers()
+        if scene.analysis == "path":
+            _stop_after_the_step()
+            if args.verbose:
+                _verbose_solvers()
         summary = run_scene(scene, out, resume=resume, folder=folder)
     except SceneError as error:
         _error(error)

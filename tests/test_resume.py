@@ -215,3 +215,38 @@ def test_max_steps_before_the_stop_criterion_exits_3_and_resumes_with_more(tmp_p
     for a, b in zip(rows, full, strict=True):
         for key in a:
             assert a[key] == pytest.approx(b[key], rel=1e-8, abs=1e-12), key
+
+
+def test_ctrl_c_stops_after_the_step_and_resumes_from_it(tmp_path):
+    """A first SIGINT ends a path run after its current step with a checkpoint there (exit
+    130, one line); --resume continues from that very step to the uninterrupted path."""
+    scene = str(SCENES / "cap-lambda4.toml")
+    reference = tmp_path / "uninterrupted"
+    fenics_kl("run", scene, "--out", str(reference), "-q")
+    _, full = read_results(reference)
+    out = tmp_path / "interrupted"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "fenics_kl", "run", scene, "--out", str(out), "-q"],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT, stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 300
+    csv = out / "path.csv"
+    while time.monotonic() < deadline and process.poll() is None:
+        if csv.exists() and len(csv.read_text().splitlines()) > 40:
+            break
+        time.sleep(0.05)
+    assert process.poll() is None, "the run ended before it could be interrupted"
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=300)
+    assert process.returncode == 130 and len(stderr.strip().splitlines()) == 1, stderr
+    summary, rows = read_results(out)
+    assert not summary["converged"] and len(rows) == summary["steps"] + 1 < len(full)
+
+    fenics_kl("run", scene, "--resume", str(out), "-q")
+    resumed_summary, resumed = read_results(out)
+    assert resumed_summary["resumed_from_step"] == summary["steps"]  # nothing computed twice
+    assert len(resumed) == len(full)
+    for a, b in zip(resumed, full, strict=True):
+        for key in a:
+            assert a[key] == pytest.approx(b[key], rel=1e-8, abs=1e-12), key
