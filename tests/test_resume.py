@@ -250,3 +250,23 @@ def test_ctrl_c_stops_after_the_step_and_resumes_from_it(tmp_path):
     for a, b in zip(resumed, full, strict=True):
         for key in a:
             assert a[key] == pytest.approx(b[key], rel=1e-8, abs=1e-12), key
+
+
+@pytest.mark.mpi
+def test_folder_rules_under_mpirun(tmp_path):
+    """Under mpirun -n 2: rank 0 holds the lock (released at the end); a completed run
+    resumes to nothing to do; a resume on another rank count is refused; nothing changes."""
+    scene = str(SCENES / "cap-lambda4.toml")
+    out = tmp_path / "cap4-n2"
+    fenics_kl("run", scene, "--out", str(out), "-q", ranks=2)
+    assert not (out / "run.lock").exists()
+    before = _hashes(out)
+    assert {"state/rank-0-of-2.npz", "state/rank-1-of-2.npz"} <= set(before)
+    done = fenics_kl("run", scene, "--resume", str(out), ranks=2)
+    assert done.stdout.count("nothing to do") == 1
+    serial = fenics_kl("run", scene, "--resume", str(out), check=False)
+    assert serial.returncode == 1 and "no saved path state for 1 rank" in _one_line(serial)
+    again = fenics_kl("run", scene, "--out", str(out), ranks=2, check=False)
+    lines = [line for line in again.stderr.splitlines() if line.startswith("fenics-kl:")]
+    assert again.returncode != 0 and len(lines) == 1 and "--overwrite" in lines[0]
+    assert _hashes(out) == before
