@@ -123,6 +123,10 @@ class PathPoint:
     next_ds: float | None = None  # step length chosen for the increment after this point
     curvature: float = 0.0  # turning angle per unit arclength over the step that reached it
     branch: int = 0  # 0 on the primary path, 1 after a switch at a bifurcation
+    #: the Newton iterations the corrector amounts to, for the step control: 2 when its chord
+    #: iterations converged on one factorisation (as a Newton corrector typically needs), one
+    #: more per refreshed tangent; ``iterations`` when every iteration was Newton's
+    newton_iterations: int = 0
 
 
 @dataclass
@@ -423,6 +427,7 @@ class Continuation:
         self._constraint: _Constraint | None = None
         self._chord: tuple[PETSc.Vec, float] | None = None  # see ContinuationSettings.chord
         self._fnorms: list[float] = []  # residual norms of the corrector being solved
+        self._refreshes = 0  # tangents refreshed (Newton steps) in the corrector being solved
 
     # -- linear algebra ---------------------------------------------------------------
     def _normalise(self, t_u: PETSc.Vec, t_l: float) -> tuple[PETSc.Vec, float]:
@@ -512,6 +517,7 @@ class Continuation:
             elif not (s.chord_contraction is not None and it > 0 and len(norms) > 1
                       and norms[-1] <= s.chord_contraction * norms[-2]):
                 system.linearise(x, load)  # Newton; else the chord steps contract: keep K
+                self._refreshes += 1
             row_load = self._constraint.gradient(x, load, system.g)
             system.set_row(sigma, system.g, row_load)
 
@@ -557,6 +563,7 @@ class Continuation:
         self._constraint = constraint
         self._chord = (base.x, base.load) if self.settings.chord and base is not None else None
         self._fnorms = []
+        self._refreshes = 0
         system = self.system
         y = system.y.duplicate()
         system.join(x, load, y)
@@ -619,13 +626,17 @@ class Continuation:
             self.last_reason = "corrector converged backwards along the path"
             return None
         chord = math.sqrt(self.scaled_inner(secant, secant))
-        # oriented by the chord, not the previous tangent: robust through sharp turns
+        # the tangent is oriented by the chord, not the previous tangent: robust through
+        # sharp turns
+        refreshes = self._refreshes  # before tangent_at
+        newton_iterations = iterations if self.settings.chord_contraction is None else min(
+            iterations, 2 + refreshes)
         tangent = self.tangent_at(x_new, load_new, secant)
         s = self.settings
         probe = s.probe(x_new, load_new) if s.probe else None
         return PathPoint(
             base.step + 1, x_new, load_new, base.arclength + chord, tangent, iterations, ds, probe,
-            branch=base.branch,
+            branch=base.branch, newton_iterations=newton_iterations,
         )
 
     def branch_start(self, point: PathPoint, mode: PETSc.Vec, ds: float,
@@ -721,7 +732,7 @@ class Continuation:
                     return
             # the next step length, chosen now and kept on the point so that a resumed run
             # continues exactly as this one
-            factor = s.desired_iterations / max(new.iterations, 1)
+            factor = s.desired_iterations / max(new.newton_iterations or new.iterations, 1)
             new.curvature = self.curvature(point, new)
             if s.max_turn is not None and new.curvature > 0.0:
                 # the path bends: shorten so that the next turn stays below max_turn, with
