@@ -46,7 +46,13 @@ class Run:
         self.problem = ShellProblem(self.model)
         self.frequencies = scene.stability["frequencies"]
         self.inertia = scene.stability["inertia"] and scene.analysis == "path"
-        columns = ["step", "load", *[p.name for p in self.model.probes]]
+        # a symmetric part model also reports the whole structure's load (models/surface.py)
+        structure = getattr(self.model, "structure", None) or {}
+        self.structure_factor = structure.get("load_factor", 1.0)
+        self.structure_fraction = structure.get("fraction", 1.0)
+        self.part_model = self.structure_fraction != 1.0 or self.structure_factor != 1.0
+        columns = ["step", "load", *(["structure_load"] if self.part_model else []),
+                   *[p.name for p in self.model.probes]]
         columns += [f"f{i + 1}_hz" for i in range(self.frequencies)]
         if self.inertia:
             columns.append("negative_eigenvalues")
@@ -84,6 +90,9 @@ class Run:
             self.summary["frequencies_hz"] = []
         if self.harmonics is not None:
             self.summary["bifurcations"] = []
+        if self.part_model:
+            self.summary["structure_fraction"] = self.structure_fraction
+            self.summary["structure_load_factor"] = self.structure_factor
         self._stability = None
 
     # -- helpers --------------------------------------------------------------------------
@@ -121,6 +130,8 @@ class Run:
         self.problem.set_state(x, load)
         self._last = (x.copy(), load)
         row = {"step": step, "load": load, **self.probe_values()}
+        if self.part_model:
+            row["structure_load"] = load * self.structure_factor
         if self.frequencies:
             if frequencies is None:
                 state = self.stability()(x, load)
@@ -144,6 +155,8 @@ class Run:
         self.summary["newton_iterations"] += iterations
         self.summary["probes"] = {p.name: row[p.name] for p in self.model.probes}
         self.summary["load"] = load
+        if self.part_model:
+            self.summary["structure_load"] = load * self.structure_factor
         if checkpoint:
             self.checkpoint()
         probes = "  ".join(f"{k} {row[k]: .6e}" for k in self.summary["probes"])
@@ -511,6 +524,8 @@ def _critical_point(run: Run, critical, step: int) -> dict:
         "step": step,
         "located": not critical.interpolated,
     }
+    if run.part_model:
+        entry["structure_load"] = critical.load * run.structure_factor
     revolution = run.scene.model == "surface" and run.scene.geometry["kind"] in REVOLUTION_KINDS
     if revolution and critical.mode is not None:
         entry["wave_number"] = circumferential_wave_number(run.model.u.function_space,

@@ -176,6 +176,13 @@ LOADS = {
                                     "positive rolls the shell towards its reference normal"),
     },
 }
+#: ``[[supports]]``: displacement components fixed at the mesh node nearest a point
+SUPPORT = {
+    "point": Key(list, length=3, help="reference coordinates [x, y, z] of a mesh node"),
+    "components": Key(list, help="fixed components, from ux, uy, uz"),
+    "tolerance": Key(Real, None, above=0, help="largest distance to the node (default 1e-6 of "
+                                               "the mesh extent)"),
+}
 LISTS = ("point", "line", "moment")  # load kinds that take a list of tables
 LOAD_ORDER = ("pressure", "point", "line", "self_weight", "moment")
 
@@ -203,6 +210,7 @@ class Scene:
     probes: dict
     output: dict
     raw: dict = field(repr=False, default_factory=dict)
+    supports: list = field(default_factory=list)
 
 
 def _check(where: str, key: str, value: Any, spec: Key) -> Any:
@@ -266,7 +274,7 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
     from fenics_kl.geometry import validate_geometry
 
     prefix = f"{path}: "
-    top = set(SCHEMA) | {"geometry", "boundary", "loads", "probes"}
+    top = set(SCHEMA) | {"geometry", "boundary", "loads", "probes", "supports"}
     unknown = sorted(set(data) - top)
     if unknown:
         allowed = ", ".join(sorted(top))
@@ -321,6 +329,8 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
             checked.append(item)
         loads[kind] = checked if kind in LISTS else checked[0]
     primary = next((k for k in LOAD_ORDER if k in loads), None)
+
+    supports = _supports(prefix, data.get("supports", []), model)
 
     probes = {}
     probe_data = data.get("probes", {})
@@ -380,8 +390,29 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
         description=head["description"], reference=head["reference"], geometry=geometry, mesh=mesh,
         material=tables["material"], effects=tables["effects"], boundary=boundary, loads=loads,
         primary_load=primary, solver=solver, path_control=tables["path"],
-        stability=stability, probes=probes, output=tables["output"], raw=data,
+        stability=stability, probes=probes, output=tables["output"], raw=data, supports=supports,
     )
+
+
+def _supports(prefix: str, entries: Any, model: str) -> list[dict]:
+    """``[[supports]]``: a list of ``{ point = [x, y, z], components = ["uz", ...] }``."""
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise SceneError(f"{prefix}supports: expected a list of tables ([[supports]])")
+    if entries and model != "surface":
+        raise SceneError(f"{prefix}supports: point supports are for the surface model (the "
+                         "meridian model's boundaries are its edges and poles)")
+    checked = []
+    for i, entry in enumerate(entries):
+        where = f"{prefix}supports[{i}]."
+        item = validate_table(where, entry, SUPPORT)
+        item["point"] = _numbers(where, "point", item["point"], (3,))
+        names = item["components"]
+        if not names or not all(isinstance(c, str) and c in ("ux", "uy", "uz") for c in names) \
+                or len(set(names)) != len(names):
+            raise SceneError(f"{where}components: expected distinct names from 'ux', 'uy', "
+                             f"'uz', got {names!r}")
+        checked.append(item)
+    return checked
 
 
 def _check_harmonics(where: str, model: str, analysis: str, boundary: dict, loads: dict) -> None:

@@ -36,6 +36,12 @@ IMPERFECTION = {
     "width": Key(Real, 1.0, above=0, maximum=1, help="dimple radius over the base radius a"),
 }
 
+#: ``[geometry] fraction``: the part of the whole structure a model represents (reported;
+#: derived from the symmetry planes when not stated)
+FRACTION = {"fraction": Key(Real, None, above=0, maximum=1,
+                            help="fraction of the whole structure modelled (default: 2^-n for "
+                                 "n symmetry planes)")}
+
 KINDS: dict[tuple[str, str], GeometryKind] = {
     ("axisymmetric", "disk"): GeometryKind(
         "axisymmetric", {"radius": Key(Real, above=0)}, ("edge",)
@@ -101,7 +107,18 @@ def validate_geometry(where: str, table: dict, model: str, material: dict,
             f"{where}kind: {kind!r} is not a {model} geometry; expected one of {', '.join(allowed)}"
         )
     spec = KINDS[(model, kind)]
-    params = validate_table(where, {k: v for k, v in table.items() if k != "kind"}, spec.parameters)
+    fraction = table.get("fraction")
+    if fraction is not None:
+        fraction = validate_table(where, {"fraction": fraction}, FRACTION)["fraction"]
+    params = validate_table(
+        where, {k: v for k, v in table.items() if k not in ("kind", "fraction")}, spec.parameters
+    )
+    params["fraction"] = fraction
+    if "symmetry" in params and params["symmetry"] is not None:
+        planes = params["symmetry"]
+        if not all(p in ("x", "y", "z") for p in planes) or len(set(planes)) != len(planes):
+            raise SceneError(f"{where}symmetry: expected distinct planes from 'x', 'y', 'z' "
+                             f"(x: the plane x = 0), got {planes!r}")
     if kind == "spherical_cap":
         if (params["a"] is None) == (params["lambda"] is None):
             raise SceneError(f"{where}a: give exactly one of 'a' (base radius) or 'lambda'")

@@ -463,10 +463,13 @@ def _groups(gmsh, curves, names, surface):
     gmsh.model.addPhysicalGroup(2, [surface], 1, name="surface")
 
 
-def _disk(radius, size, inner=0.0, sector=None, names=("edge", "hole", "side0", "side1")):
-    """Disk, annulus (``inner > 0``) or sector ``[0, sector]`` (radians) of the parameter plane.
+def _disk(radius, size, inner=0.0, sector=None, names=("edge", "hole", "side0", "side1"),
+          start=0.0):
+    """Disk, annulus (``inner > 0``) or sector ``[start, start + sector]`` (radians) of the
+    parameter plane (a sector of pi or more is meshed as arcs of at most pi/2: gmsh's circle
+    arcs stay below pi).
 
-    Curve names: outer arc, inner arc, side on theta = 0, side on theta = sector.
+    Curve names: outer arc, inner arc, side on theta = start, side on theta = start + sector.
     """
 
     def build(gmsh):
@@ -487,20 +490,26 @@ def _disk(radius, size, inner=0.0, sector=None, names=("edge", "hole", "side0", 
                 curves += hole
                 labels += [names[1]] * 4
         else:
-            c, s = np.cos(sector), np.sin(sector)
-            o0, o1 = geo.addPoint(radius, 0, 0, size), geo.addPoint(radius * c, radius * s, 0, size)
-            arc = geo.addCircleArc(o0, centre, o1)
+            pieces = int(np.ceil(sector / (np.pi / 2) - 1e-9))
+            angles = start + np.linspace(0, sector, pieces + 1)
+
+            def arcs(r, reverse=False):
+                pts = [geo.addPoint(r * np.cos(t), r * np.sin(t), 0, size) for t in angles]
+                if reverse:
+                    pts = pts[::-1]
+                return pts, [geo.addCircleArc(pts[i], centre, pts[i + 1]) for i in range(pieces)]
+
+            outer_pts, arc = arcs(radius)
             if inner > 0:
-                i0 = geo.addPoint(inner, 0, 0, size)
-                i1 = geo.addPoint(inner * c, inner * s, 0, size)
-                side0, side1 = geo.addLine(i0, o0), geo.addLine(o1, i1)
-                hole = geo.addCircleArc(i1, centre, i0)
-                loop = [side0, arc, side1, hole]
-                labels = [names[2], names[0], names[3], names[1]]
+                inner_pts, hole = arcs(inner, reverse=True)
+                side0 = geo.addLine(inner_pts[-1], outer_pts[0])
+                side1 = geo.addLine(outer_pts[-1], inner_pts[0])
+                loop = [side0, *arc, side1, *hole]
+                labels = [names[2], *[names[0]] * pieces, names[3], *[names[1]] * pieces]
             else:
-                side0, side1 = geo.addLine(centre, o0), geo.addLine(o1, centre)
-                loop = [side0, arc, side1]
-                labels = [names[2], names[0], names[3]]
+                side0, side1 = geo.addLine(centre, outer_pts[0]), geo.addLine(outer_pts[-1], centre)
+                loop = [side0, *arc, side1]
+                labels = [names[2], *[names[0]] * pieces, names[3]]
             loops, curves = [geo.addCurveLoop(loop)], loop
         surface = geo.addPlaneSurface(loops)
         geo.synchronize()
@@ -554,18 +563,70 @@ def _size(size: float | None, elements: int | None, length: float) -> tuple[floa
 
 
 E_X, E_Y, E_Z = np.eye(3)
+AXES = {"x": E_X, "y": E_Y, "z": E_Z}
+
+
+def symmetry_planes(symmetry, quarter: bool = False) -> tuple[str, ...]:
+    """The coordinate planes (``"x"``: the plane x = 0, ...) a symmetric model is cut by;
+    ``quarter`` is the older spelling of ``("x", "y")``."""
+    planes = set(symmetry or ())
+    if quarter:
+        planes |= {"x", "y"}
+    unknown = sorted(planes - set(AXES))
+    if unknown:
+        raise ValueError(f"symmetry: {unknown[0]!r} is not a coordinate plane; expected x, y, z")
+    return tuple(sorted(planes))
+
+
+def _sector(planes: tuple[str, ...], allowed: str = "xy"):
+    """Sector of a disk-like parameter domain cut by the planes x = 0 and/or y = 0:
+    ``(start, angle, name of the side at start, name of the side at start + angle)`` or
+    None for the whole disk (polar angle = azimuth for every disk-like kind)."""
+    extra = sorted(set(planes) - set(allowed))
+    if extra:
+        raise ValueError(f"symmetry: {extra[0]!r} is not a symmetry plane of this geometry; "
+                         f"allowed: {', '.join(allowed)}")
+    if set(planes) == {"x", "y"}:
+        return 0.0, np.pi / 2, "symmetry_y", "symmetry_x"
+    if planes == ("y",):
+        return 0.0, np.pi, "symmetry_y", "symmetry_y"
+    if planes == ("x",):
+        return -np.pi / 2, np.pi, "symmetry_x", "symmetry_x"
+    return None
+
+
+def _disk_model(radius, h, planes, outer_name, inner=0.0):
+    """``_disk`` for a whole, half or quarter model; returns (build, plane normals)."""
+    cut = _sector(planes)
+    if cut is None:
+        return _disk(radius, h, inner=inner, names=(outer_name, "hole", None, None)), {}
+    start, angle, side0, side1 = cut
+    build = _disk(radius, h, inner=inner, sector=angle, start=start,
+                  names=(outer_name, "hole", side0, side1))
+    return build, {f"symmetry_{a}": AXES[a] for a in planes}
 
 
 def rectangular_plate(Lx: float, Ly: float, size=None, elements=None, comm=MPI.COMM_WORLD,
-                      structured: bool = True,
-                      distortion: Distortion | None = None) -> SurfaceMesh:
-    """Plate [-Lx/2, Lx/2] x [-Ly/2, Ly/2] in z = 0, normal +z; ``elements`` along Lx."""
+                      structured: bool = True, distortion: Distortion | None = None,
+                      symmetry: tuple[str, ...] = ()) -> SurfaceMesh:
+    """Plate [-Lx/2, Lx/2] x [-Ly/2, Ly/2] in z = 0, normal +z; ``elements`` along Lx.
+
+    ``symmetry`` ``("x",)``, ``("y",)`` or both keeps x >= 0 and/or y >= 0: the cut sides are
+    ``symmetry_x`` (x = 0) and ``symmetry_y`` (y = 0); ``elements`` still counts the whole Lx.
+    """
+    planes_cut = symmetry_planes(symmetry)
+    if "z" in planes_cut:
+        raise ValueError("symmetry: 'z' is not a symmetry plane of a plate; allowed: x, y")
     h, n = _size(size, elements, Lx)
-    counts = (n, max(1, round(n * Ly / Lx))) if (n is not None and structured) else None
-    names = ("bottom", "right", "top", "left")
-    build = _rectangle(-Lx / 2, Lx / 2, -Ly / 2, Ly / 2, h, names, counts)
+    x0, y0 = (0.0 if "x" in planes_cut else -Lx / 2), (0.0 if "y" in planes_cut else -Ly / 2)
+    nx = None if n is None else max(1, round(n * (Lx / 2 - x0) / Lx))
+    counts = (nx, max(1, round(n * (Ly / 2 - y0) / Lx))) if (n is not None and structured) \
+        else None
+    names = ("symmetry_y" if "y" in planes_cut else "bottom", "right", "top",
+             "symmetry_x" if "x" in planes_cut else "left")
+    build = _rectangle(x0, Lx / 2, y0, Ly / 2, h, names, counts)
     msh, tags, groups, params = _generate(build, plane_map, comm, distortion=distortion)
-    planes = {"bottom": E_Y, "top": E_Y, "left": E_X, "right": E_X}
+    planes = {name: normal for name, normal in zip(names, (E_Y, E_X, E_Y, E_X), strict=True)}
     return SurfaceMesh(msh, tags, groups, params, plane_map, planes, "rectangular_plate",
                        {"Lx": Lx, "Ly": Ly, "size": h})
 
@@ -582,19 +643,20 @@ def strip(L: float, b: float, size=None, elements=None, comm=MPI.COMM_WORLD,
 
 
 def circular_plate(radius: float, size=None, elements=None, comm=MPI.COMM_WORLD,
-                   quarter: bool = False, distortion: Distortion | None = None) -> SurfaceMesh:
-    """Disk of ``radius`` in z = 0 (``elements`` across the radius); boundary ``edge``."""
+                   quarter: bool = False, distortion: Distortion | None = None,
+                   symmetry: tuple[str, ...] = ()) -> SurfaceMesh:
+    """Disk of ``radius`` in z = 0 (``elements`` across the radius); boundary ``edge`` (and
+    ``symmetry_x`` / ``symmetry_y`` for a half or quarter model, see :func:`_sector`)."""
     h, _ = _size(size, elements, radius)
-    build = _disk(radius, h, sector=np.pi / 2 if quarter else None,
-                  names=("edge", None, "symmetry_y", "symmetry_x"))
+    build, planes = _disk_model(radius, h, symmetry_planes(symmetry, quarter), "edge")
     msh, tags, groups, params = _generate(build, plane_map, comm, distortion=distortion)
-    return SurfaceMesh(msh, tags, groups, params, plane_map,
-                       {"symmetry_y": E_Y, "symmetry_x": E_X}, "circular_plate", {"radius": radius},
-                       snap={"edge": radial_snap(radius)})
+    return SurfaceMesh(msh, tags, groups, params, plane_map, planes, "circular_plate",
+                       {"radius": radius}, snap={"edge": radial_snap(radius)})
 
 
 def spherical_cap(R: float, a: float, size=None, elements=None, comm=MPI.COMM_WORLD,
-                  quarter: bool = False, distortion: Distortion | None = None) -> SurfaceMesh:
+                  quarter: bool = False, distortion: Distortion | None = None,
+                  symmetry: tuple[str, ...] = ()) -> SurfaceMesh:
     """Cap of a sphere of radius R over a base of radius a; apex at the origin, normal out.
 
     ``elements`` counts elements along the meridian; boundary ``edge`` (and ``symmetry_x``,
@@ -604,57 +666,92 @@ def spherical_cap(R: float, a: float, size=None, elements=None, comm=MPI.COMM_WO
         raise ValueError("spherical_cap: need 0 < a <= R")
     arclength = R * np.arcsin(a / R)
     h, _ = _size(size, elements, arclength)
-    build = _disk(arclength, h, sector=np.pi / 2 if quarter else None,
-                  names=("edge", None, "symmetry_y", "symmetry_x"))
+    build, planes = _disk_model(arclength, h, symmetry_planes(symmetry, quarter), "edge")
     phi = sphere_map(R)
     msh, tags, groups, params = _generate(build, phi, comm, distortion=distortion)
-    return SurfaceMesh(msh, tags, groups, params, phi, {"symmetry_y": E_Y, "symmetry_x": E_X},
-                       "spherical_cap", {"R": R, "a": a, "rise": R - np.sqrt(R**2 - a**2)},
+    return SurfaceMesh(msh, tags, groups, params, phi, planes, "spherical_cap",
+                       {"R": R, "a": a, "rise": R - np.sqrt(R**2 - a**2)},
                        snap={"edge": radial_snap(arclength)})
 
 
 def hemisphere(R: float, hole: float = 0.0, size=None, elements=None, comm=MPI.COMM_WORLD,
-               quarter: bool = False, distortion: Distortion | None = None) -> SurfaceMesh:
+               quarter: bool = False, distortion: Distortion | None = None,
+               symmetry: tuple[str, ...] = ()) -> SurfaceMesh:
     """Hemisphere of radius R (centre at (0, 0, -R), pole at the origin), with a polar hole of
-    half angle ``hole`` degrees; boundaries ``equator``, ``hole``, and for the quarter model
-    ``symmetry_y`` (on y = 0) and ``symmetry_x`` (on x = 0)."""
+    half angle ``hole`` degrees; boundaries ``equator``, ``hole``, and for a half or quarter
+    model ``symmetry_y`` (on y = 0) and/or ``symmetry_x`` (on x = 0)."""
     arclength = R * np.pi / 2
     h, _ = _size(size, elements, arclength)
     inner = R * np.radians(hole)
-    build = _disk(arclength, h, inner=inner, sector=np.pi / 2 if quarter else None,
-                  names=("equator", "hole", "symmetry_y", "symmetry_x"))
+    build, planes = _disk_model(arclength, h, symmetry_planes(symmetry, quarter), "equator",
+                                inner=inner)
     phi = sphere_map(R)
     msh, tags, groups, params = _generate(build, phi, comm, distortion=distortion)
     snap = {"equator": radial_snap(arclength)}
     if inner > 0:
         snap["hole"] = radial_snap(inner)
-    return SurfaceMesh(msh, tags, groups, params, phi, {"symmetry_y": E_Y, "symmetry_x": E_X},
-                       "hemisphere", {"R": R, "hole": hole}, snap=snap)
+    return SurfaceMesh(msh, tags, groups, params, phi, planes, "hemisphere",
+                       {"R": R, "hole": hole}, snap=snap)
 
 
 def cylinder(R: float, L: float, angle: float = 360.0, size=None, elements=None,
              comm=MPI.COMM_WORLD, structured: bool = True,
-             distortion: Distortion | None = None) -> SurfaceMesh:
+             distortion: Distortion | None = None,
+             symmetry: tuple[str, ...] = ()) -> SurfaceMesh:
     """Cylinder (angle 360) or panel of ``angle`` degrees, axis x, x in [-L/2, L/2], symmetric
     about the crown (y = 0, z = R), normal outward. Boundaries ``end0`` / ``end1`` (x = -+L/2)
     and, for a panel, ``edge0`` / ``edge1`` (the straight edges at -+angle/2). ``elements``
-    counts elements along the length."""
-    closed = angle >= 360.0
+    counts elements along the whole length.
+
+    ``symmetry`` cuts the model by coordinate planes: ``"x"`` keeps x >= 0 (``symmetry_x`` at
+    x = 0, ``end`` at x = L/2), ``"y"`` keeps y >= 0 (``symmetry_y`` on the crown generator, the
+    other straight edge ``edge``, or ``symmetry_y`` too on a closed cylinder), ``"z"`` (closed
+    cylinder only) keeps z >= 0 (``symmetry_z`` on the generators at y = -+R). All three: an
+    octant, e.g. of the pinched cylinder.
+    """
+    planes_cut = symmetry_planes(symmetry)
+    full = angle >= 360.0
+    if "z" in planes_cut and not full:
+        raise ValueError("symmetry: 'z' needs a closed cylinder (angle = 360): a panel centred "
+                         "on its crown is not symmetric about z = 0")
     half = R * np.radians(min(angle, 360.0)) / 2
+    t0 = 0.0 if "y" in planes_cut else -half
+    t1 = half
+    if "z" in planes_cut:
+        t0, t1 = max(t0, -np.pi * R / 2), np.pi * R / 2
+    x0 = 0.0 if "x" in planes_cut else -L / 2
+    closed = full and not ({"y", "z"} & set(planes_cut))
     h, n = _size(size, elements, L)
     counts = None
     if closed or (n is not None and structured):  # a closed seam needs matching nodes
-        counts = (n or max(1, round(L / h)), max(3, round(2 * half / h)))
-    names = ("edge0", "end1", "edge1", "end0")
+        along = n or max(1, round(L / h))
+        if x0 == 0.0:
+            along = max(1, round(along / 2))
+        counts = (along, max(1 if not closed else 3, round((t1 - t0) / h)))
+
+    def side(t):  # name and plane normal of the straight edge at arclength t from the crown
+        if "z" in planes_cut and np.isclose(abs(t), np.pi * R / 2):
+            return "symmetry_z", E_Z
+        if "y" in planes_cut and (t == 0.0 or (full and np.isclose(t, np.pi * R))):
+            return "symmetry_y", E_Y
+        theta = t / R  # the plane through the axis at azimuth theta
+        normal = np.array([0.0, np.cos(theta), -np.sin(theta)])
+        if "y" in planes_cut:
+            return "edge", normal
+        return ("edge0" if t < 0 else "edge1"), normal
+
+    names = [side(t0)[0], "end" if x0 == 0.0 else "end1", side(t1)[0],
+             "symmetry_x" if x0 == 0.0 else "end0"]
+    planes = {names[1]: E_X, names[3]: E_X, side(t0)[0]: side(t0)[1], side(t1)[0]: side(t1)[1]}
     if closed:
-        names = (None, "end1", None, "end0")
-    # parameters (t, x) would put t first; keep (x, t) and order sides (t = -half first)
-    build = _rectangle(-L / 2, L / 2, -half, half, h, names, counts)
+        names[0] = names[2] = None
+        planes = {names[1]: E_X, names[3]: E_X}
+    # parameters (t, x) would put t first; keep (x, t) and order sides (t = t0 first)
+    build = _rectangle(x0, L / 2, t0, t1, h, tuple(names), counts)
     phi = cylinder_map(R)
     msh, tags, groups, params = _generate(build, phi, comm, merge=closed, distortion=distortion)
-    planes = {"end0": E_X, "end1": E_X}
     return SurfaceMesh(msh, tags, groups, params, phi, planes, "cylinder",
-                       {"R": R, "L": L, "angle": angle})
+                       {"R": R, "L": L, "angle": angle, "symmetry": planes_cut})
 
 
 def scordelis_lo(R: float = 25.0, L: float = 50.0, angle: float = 40.0, size=None,
@@ -733,12 +830,12 @@ def from_gmsh(path: str, comm=MPI.COMM_WORLD, size: float | None = None) -> Surf
 
 #: scene ``[geometry] kind`` -> (generator, its keyword parameters)
 GENERATORS: dict[str, tuple[Callable[..., SurfaceMesh], tuple[str, ...]]] = {
-    "rectangular_plate": (rectangular_plate, ("Lx", "Ly")),
+    "rectangular_plate": (rectangular_plate, ("Lx", "Ly", "symmetry")),
     "strip": (strip, ("L", "b")),
-    "circular_plate": (circular_plate, ("radius", "quarter")),
-    "spherical_cap": (spherical_cap, ("R", "a", "quarter")),
-    "hemisphere": (hemisphere, ("R", "hole", "quarter")),
-    "cylinder": (cylinder, ("R", "L", "angle")),
+    "circular_plate": (circular_plate, ("radius", "quarter", "symmetry")),
+    "spherical_cap": (spherical_cap, ("R", "a", "quarter", "symmetry")),
+    "hemisphere": (hemisphere, ("R", "hole", "quarter", "symmetry")),
+    "cylinder": (cylinder, ("R", "L", "angle", "symmetry")),
     "scordelis_lo": (scordelis_lo, ("R", "L", "angle", "quarter")),
     "slit_annulus": (slit_annulus, ("inner", "outer")),
     "gmsh": (from_gmsh, ("path",)),
@@ -765,12 +862,13 @@ def generate(kind: str, parameters: dict, size=None, elements=None,
 
 #: boundary names of each kind (all variants: full and quarter models)
 BOUNDARIES: dict[str, tuple[str, ...] | None] = {
-    "rectangular_plate": ("left", "right", "bottom", "top"),
+    "rectangular_plate": ("left", "right", "bottom", "top", "symmetry_x", "symmetry_y"),
     "strip": ("root", "tip", "side0", "side1"),
     "circular_plate": ("edge", "symmetry_x", "symmetry_y"),
     "spherical_cap": ("edge", "symmetry_x", "symmetry_y"),
     "hemisphere": ("equator", "hole", "symmetry_x", "symmetry_y"),
-    "cylinder": ("end0", "end1", "edge0", "edge1"),
+    "cylinder": ("end0", "end1", "edge0", "edge1", "end", "edge", "symmetry_x", "symmetry_y",
+                 "symmetry_z"),
     "scordelis_lo": ("symmetry_x", "symmetry_y", "diaphragm", "free", "diaphragm0", "diaphragm1",
                      "free0", "free1"),
     "slit_annulus": ("slit0", "slit1", "inner", "outer"),
@@ -783,18 +881,23 @@ def _register() -> None:
     from fenics_kl.scene import Key, Real
 
     positive = {"above": 0}
+    symmetry = Key(list, None, help="coordinate planes cutting a symmetric model: x (the "
+                                    "plane x = 0), y, z; e.g. [\"x\", \"y\"] for a quarter")
     keys = {
-        "rectangular_plate": {"Lx": Key(Real, **positive), "Ly": Key(Real, **positive)},
+        "rectangular_plate": {"Lx": Key(Real, **positive), "Ly": Key(Real, **positive),
+                              "symmetry": symmetry},
         "strip": {"L": Key(Real, **positive), "b": Key(Real, **positive)},
-        "circular_plate": {"radius": Key(Real, **positive), "quarter": Key(bool, False)},
+        "circular_plate": {"radius": Key(Real, **positive), "quarter": Key(bool, False),
+                           "symmetry": symmetry},
         "spherical_cap": {
             "R": Key(Real, **positive), "a": Key(Real, None, **positive),
             "lambda": Key(Real, None, **positive), "quarter": Key(bool, False),
+            "symmetry": symmetry,
         },
         "hemisphere": {"R": Key(Real, **positive), "hole": Key(Real, 0.0, minimum=0),
-                       "quarter": Key(bool, False)},
+                       "quarter": Key(bool, False), "symmetry": symmetry},
         "cylinder": {"R": Key(Real, **positive), "L": Key(Real, **positive),
-                     "angle": Key(Real, 360.0, **positive)},
+                     "angle": Key(Real, 360.0, **positive, maximum=360), "symmetry": symmetry},
         "scordelis_lo": {"R": Key(Real, 25.0, **positive), "L": Key(Real, 50.0, **positive),
                          "angle": Key(Real, 40.0, **positive), "quarter": Key(bool, True)},
         "slit_annulus": {"inner": Key(Real, 6.0, **positive), "outer": Key(Real, 10.0, **positive)},

@@ -216,27 +216,99 @@ def build_surface_discretisation(
 
 
 # -- boundary conditions ---------------------------------------------------------------------
-def _axis(normal: np.ndarray, name: str) -> int:
+#: a boundary is planar when its nodes lie within this fraction of its mean edge length of
+#: their least-squares plane (a curved edge of radius rho bows off by about l^2 / (8 rho))
+PLANAR_TOLERANCE = 1e-6
+#: a plane normal is a coordinate axis when its other components are below this
+AXIS_TOLERANCE = 1e-8
+
+
+def _axis(normal: np.ndarray) -> int | None:
+    """Index of the coordinate axis along ``normal``, None for an inclined plane."""
     k = int(np.argmax(np.abs(normal)))
-    if not np.isclose(abs(normal[k]), 1.0):
-        raise ValueError(f"boundary {name!r}: the plane normal must be a coordinate axis")
-    return k
+    off = np.delete(np.abs(normal), k)
+    return k if off.max() <= AXIS_TOLERANCE * abs(normal[k]) else None
+
+
+def boundary_points(surface: SurfaceMesh, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices of a named boundary on every rank (gathered) and the unit normals of the
+    cells along it (P1 geometry: the vertices lie on the reference surface)."""
+    msh = surface.mesh
+    fdim = msh.topology.dim - 1
+    facets = surface.facets(name)
+    msh.topology.create_connectivity(fdim, msh.topology.dim)
+    nodes = dmesh.entities_to_geometry(msh, fdim, facets).ravel()
+    f2c = msh.topology.connectivity(fdim, msh.topology.dim)
+    cells = np.array([f2c.links(f)[0] for f in facets], dtype=np.int32)
+    corners = msh.geometry.x[dmesh.entities_to_geometry(msh, msh.topology.dim, cells)]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    normals = normals.reshape(-1, 3)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True) if len(normals) else 1.0
+    points = np.vstack(msh.comm.allgather(msh.geometry.x[nodes]))
+    return points, np.vstack(msh.comm.allgather(normals))
+
+
+def boundary_plane(surface: SurfaceMesh, name: str) -> tuple[np.ndarray, float, float]:
+    """Least-squares plane ``m . x = d`` of a boundary's nodes: ``(m, d, deviation)``, the
+    deviation being the largest node distance from it over the mean edge length.
+
+    The plane of a straight boundary is not fixed by its nodes: it is the plane through the
+    line that contains the shell's normal (a symmetry plane cuts the shell at right angles).
+    """
+    points, normals = boundary_points(surface, name)
+    centre = points.mean(axis=0)
+    _, sigma, vt = np.linalg.svd(points - centre, full_matrices=False)
+    length = np.ptp(points, axis=0).max()
+    segments = points.reshape(-1, 2, 3)
+    edge = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1).mean()
+    if len(sigma) < 2 or sigma[1] <= 1e-9 * max(sigma[0], length):  # a straight line
+        direction = vt[0]
+        # cell normals of a flipped neighbour would cancel: align them first
+        aligned = normals * np.sign(normals @ normals[0])[:, None]
+        normal = np.cross(direction, aligned.mean(axis=0))
+    else:
+        normal = vt[2] if len(sigma) == 3 else np.cross(vt[0], vt[1])
+    normal = normal / np.linalg.norm(normal)
+    k = int(np.argmax(np.abs(normal)))
+    normal = normal * np.sign(normal[k])  # +axis for a coordinate plane
+    deviation = float(np.abs((points - centre) @ normal).max()) / edge
+    return normal, float(normal @ centre), deviation
+
+
+def plane_of(surface: SurfaceMesh, name: str, condition: str, where: str = "") -> np.ndarray:
+    """Unit normal of a planar boundary: the generator's exact plane, else the least-squares
+    plane of its nodes; a :class:`SceneError` (one line) for a curved boundary."""
+    if name in surface.planes:
+        return np.asarray(surface.planes[name], dtype=float)
+    normal, _, deviation = boundary_plane(surface, name)
+    if deviation > PLANAR_TOLERANCE:
+        raise SceneError(f"{where}boundary.{name}: {condition!r} needs a planar boundary; its "
+                         f"nodes lie up to {deviation:.3g} mean edge lengths off their best-fit "
+                         f"plane (allowed {PLANAR_TOLERANCE:g})")
+    return normal
 
 
 def boundary_conditions(
-    disc: SurfaceDiscretisation, conditions: dict[str, str], loaded: tuple[str, ...] = ()
+    disc: SurfaceDiscretisation, conditions: dict[str, str], loaded: tuple[str, ...] = (),
+    supports: list[dict] | None = None, where: str = "",
 ) -> BoundaryConditions:
     """Dirichlet conditions and weak rotation conditions of named boundaries.
 
     * ``clamped``: ``u = 0`` and the conormal kept (Nitsche kink term);
     * ``simply_supported`` (hinged): ``u = 0``, rotation free;
-    * ``symmetry``: ``u . m = 0`` for the plane normal ``m`` plus the mirror kink term;
+    * ``symmetry``: ``u . m = 0`` for the plane normal ``m`` plus the mirror kink term (the
+      rotation about the edge direction is that of the mirror image: no kink across the plane);
     * ``diaphragm``: rigid in its own plane (the two components normal to ``m`` vanish);
     * ``free``: nothing.
 
+    The plane of a boundary is the generator's, or for a user mesh the least-squares plane of
+    its nodes (:func:`boundary_plane`); it must be a coordinate plane (x, y or z = const), as
+    ``u . m = 0`` is imposed on one displacement component. ``supports`` (``[[supports]]``)
+    fix components at single nodes (:func:`support_dofs`).
+
     ``loaded`` names the boundaries that carry line loads or edge moments; they are tagged
     ``LINE_TAG + i`` (their position in ``loaded``) together with the conditions, see
-    :meth:`SurfaceDiscretisation.tag_conditions`.
+    :meth:`SurfaceDiscretisation.tag_conditions`. ``where`` prefixes error messages (the file).
     """
     V, surface = disc.V, disc.surface
     fdim = disc.mesh.topology.dim - 1
@@ -253,9 +325,13 @@ def boundary_conditions(
         if condition in ("clamped", "simply_supported"):
             components = [0, 1, 2]
         else:
-            if name not in surface.planes:
-                raise ValueError(f"boundary {name!r} is not planar: {condition} is not available")
-            k = _axis(surface.planes[name], name)
+            normal = plane_of(surface, name, condition, where)
+            k = _axis(normal)
+            if k is None:
+                raise SceneError(
+                    f"{where}boundary.{name}: {condition!r} needs a boundary in a coordinate "
+                    f"plane (x, y or z = const); this one lies in the plane of normal "
+                    f"({', '.join(f'{c:.4g}' for c in normal)}): rotate the mesh")
             components = [k] if condition == "symmetry" else [c for c in range(3) if c != k]
         for c in components:
             dofs = fem.locate_dofs_topological(V.sub(c), fdim, facets)
@@ -264,6 +340,9 @@ def boundary_conditions(
             clamped.append(facets)
         elif condition == "symmetry":
             symmetry.setdefault(k, []).append(facets)
+    for i, support in enumerate(supports or []):
+        for c, dofs in support_dofs(disc, support, f"{where}supports[{i}]"):
+            bcs.dirichlet.append(fem.dirichletbc(PETSc.ScalarType(0), dofs, V.sub(c)))
     # one edge set (one integral, one kernel) per kind of condition, on fixed ids
     groups = {}
     if clamped:
@@ -279,6 +358,137 @@ def boundary_conditions(
         plane = ufl.as_vector([1.0 if c == k else 0.0 for c in range(3)])
         bcs.symmetry_edges.append((disc.tagged_edge(SYMMETRY_TAG + k), plane))
     return bcs
+
+
+AXES = {"ux": 0, "uy": 1, "uz": 2}
+
+
+def mesh_extent(msh: dmesh.Mesh) -> float:
+    """Largest side of the mesh's bounding box (all ranks)."""
+    x = msh.geometry.x
+    low = msh.comm.allreduce(x.min(axis=0) if len(x) else np.full(3, np.inf), op=MPI.MIN)
+    high = msh.comm.allreduce(x.max(axis=0) if len(x) else np.full(3, -np.inf), op=MPI.MAX)
+    return float((high - low).max())
+
+
+def nearest_node(disc: SurfaceDiscretisation, point) -> tuple[int, float, int]:
+    """The displacement node (a dof point of ``V``) nearest ``point`` over all ranks, by its
+    reference position ``X``: ``(local node index or -1 off the owner, distance, owner)``;
+    only the owning rank of the node gets its index."""
+    comm = disc.mesh.comm
+    owned = disc.V.dofmap.index_map.size_local
+    positions = disc.X.x.array.reshape(-1, 3)[:owned]
+    distance = np.linalg.norm(positions - np.asarray(point, dtype=float), axis=1)
+    local = int(np.argmin(distance)) if owned else -1
+    best = float(distance[local]) if owned else np.inf
+    best, owner = comm.allreduce((best, comm.rank), op=MPI.MINLOC)
+    return (local if comm.rank == owner else -1), best, owner
+
+
+def support_dofs(disc: SurfaceDiscretisation, support: dict, where: str
+                 ) -> list[tuple[int, np.ndarray]]:
+    """``(component, local dofs)`` fixing ``support["components"]`` at the node nearest
+    ``support["point"]``: the owner marks the node, a scatter hands the mark to the ranks that
+    hold it as a ghost (a Dirichlet dof must be known wherever it is assembled). A node farther
+    than ``support["tolerance"]`` (default 1e-6 of the mesh extent) is refused."""
+    node, distance, _ = nearest_node(disc, support["point"])
+    extent = mesh_extent(disc.mesh)
+    tolerance = support["tolerance"] if support.get("tolerance") is not None else 1e-6 * extent
+    if distance > tolerance:
+        point = ", ".join(f"{c:g}" for c in support["point"])
+        raise SceneError(f"{where}.point: no mesh node within {tolerance:.3g} of [{point}] (the "
+                         f"nearest is {distance:.3g} away); give a node of the mesh or a larger "
+                         "tolerance")
+    mark = fem.Function(disc.V)
+    if node >= 0:
+        mark.x.array[3 * node:3 * node + 3] = 1.0
+    mark.x.scatter_forward()
+    nodes = np.flatnonzero(mark.x.array.reshape(-1, 3)[:, 0] == 1.0)
+    return [(AXES[name], (3 * nodes + AXES[name]).astype(np.int32))
+            for name in support["components"]]
+
+
+def rotation_constraints(disc: SurfaceDiscretisation, conditions: dict[str, str],
+                         where: str = "") -> np.ndarray:
+    """Rotation axes ``w`` the weak (Nitsche) kink conditions block: all of them on a clamped
+    edge (its conormal is kept), those in the plane of a symmetry edge (the mirror image
+    turns the other way: only a rotation about the plane normal keeps the symmetry)."""
+    rows = []
+    for name, condition in conditions.items():
+        if condition == "clamped":
+            rows.extend(np.eye(3))
+        elif condition == "symmetry":
+            m = plane_of(disc.surface, name, condition, where)
+            rows.extend(np.linalg.svd(m[None, :])[2][1:])  # two unit vectors normal to m
+    return np.array(rows).reshape(-1, 3)
+
+
+def free_rigid_motions(disc: SurfaceDiscretisation, bcs: BoundaryConditions,
+                       rotations: np.ndarray | None = None) -> list[str]:
+    """The rigid motions (infinitesimal: ``u = t + w x (X - c)``) that every condition lets
+    through: the null space of the 6 x 6 Gram matrix of the six rigid modes at the Dirichlet
+    dofs (summed over ranks) plus the rotation axes ``rotations`` blocked by the kink
+    conditions (:func:`rotation_constraints`). A free one makes the tangent singular (the
+    energy is invariant under it). Returns sentences, e.g. ``"translation along (0, 0, 1)"``."""
+    comm = disc.mesh.comm
+    owned = 3 * disc.V.dofmap.index_map.size_local
+    X = disc.X.x.array.reshape(-1, 3)
+    extent = mesh_extent(disc.mesh)
+    count = comm.allreduce(len(X[: owned // 3]), op=MPI.SUM)
+    centre = comm.allreduce(X[: owned // 3].sum(axis=0), op=MPI.SUM) / max(count, 1)
+    fixed = np.unique(np.concatenate(
+        [bc.dof_indices()[0] for bc in bcs.dirichlet] or [np.zeros(0, np.int32)]))
+    fixed = fixed[fixed < owned]
+    node, comp = fixed // 3, fixed % 3
+    arm = (X[node] - centre) / max(extent, 1e-300)
+    modes = np.zeros((fixed.size, 6))
+    modes[np.arange(fixed.size), comp] = 1.0
+    for k in range(3):  # rotation about e_k: (e_k x arm)[comp]
+        modes[:, 3 + k] = np.cross(np.eye(3)[k], arm)[np.arange(fixed.size), comp]
+    gram = comm.allreduce(modes.T @ modes, op=MPI.SUM)
+    if rotations is not None and len(rotations):
+        gram[3:, 3:] += rotations.T @ rotations
+    values, vectors = np.linalg.eigh(gram)
+    free = []
+    for value, v in zip(values, vectors.T, strict=True):
+        if value > 1e-10 * max(1.0, values.max()):
+            continue
+        t, w = v[:3], v[3:]
+        def fmt(a):
+            a = a / np.linalg.norm(a)
+            a = a * np.sign(a[np.argmax(np.abs(a))])
+            return "(" + ", ".join(f"{c:.3g}" for c in a + 0.0) + ")"
+        free.append(f"translation along {fmt(t)}" if np.linalg.norm(w) < 1e-6
+                    else f"rotation about an axis along {fmt(w)}")
+    return free
+
+
+def symmetry_fraction(disc: SurfaceDiscretisation, conditions: dict[str, str],
+                      where: str = "") -> tuple[list[tuple[np.ndarray, float]], float | None]:
+    """The distinct symmetry planes ``(m, d)`` of a model and the fraction of the structure it
+    models: ``2^-n`` for ``n`` mutually orthogonal planes (None if they are not orthogonal)."""
+    planes: list[tuple[np.ndarray, float]] = []
+    for name, condition in conditions.items():
+        if condition != "symmetry":
+            continue
+        normal = plane_of(disc.surface, name, condition, where)
+        points, _ = boundary_points(disc.surface, name)
+        offset = float(np.mean(points @ normal))
+        scale = max(1.0, float(np.abs(points).max()))
+        if not any(abs(abs(m @ normal) - 1) < 1e-8 and abs(abs(d) - abs(offset)) < 1e-8 * scale
+                   for m, d in planes):
+            planes.append((normal, offset))
+    normals = np.array([m for m, _ in planes]).reshape(-1, 3)
+    orthogonal = np.allclose(normals @ normals.T, np.eye(len(planes)), atol=1e-8)
+    return planes, (0.5 ** len(planes) if orthogonal else None)
+
+
+def load_share(planes: list[tuple[np.ndarray, float]], position, extent: float) -> float:
+    """Share of a point load the model carries: ``2^-k`` for a point on ``k`` symmetry planes
+    (the mirror images of the point coincide with it)."""
+    x = np.asarray(position, dtype=float)
+    on = sum(abs(m @ x - d) <= 1e-6 * extent for m, d in planes)
+    return float(0.5 ** on)
 
 
 def point_load_dofs(V: fem.FunctionSpace, position, force) -> tuple[np.ndarray, np.ndarray]:
@@ -313,6 +523,11 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
     except Exception as error:  # gmsh and the mesh checks: bad geometry is bad input
         raise SceneError(f"{scene.path}: geometry: {str(error).strip()}") from None
     for name in scene.boundary:
+        if not surface.boundaries:
+            raise SceneError(
+                f"{scene.path}: boundary.{name}: the mesh {surface.info.get('file', '')} has no "
+                "physical curves to name boundaries by; add e.g. Physical Curve(\"edge\") = "
+                "{...}; to the .geo file")
         if name not in surface.boundaries:
             raise SceneError(
                 f"{scene.path}: boundary.{name}: not a boundary of the mesh; its boundaries are "
@@ -324,8 +539,29 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
     # scene without moments keeps its tags and compiled forms)
     edge_loads = scene.loads.get("line", []) + scene.loads.get("moment", [])
     loaded = tuple(dict.fromkeys(entry["boundary"] for entry in edge_loads))
-    conditions = boundary_conditions(disc, dict(scene.boundary), loaded)
+    where = f"{scene.path}: "
+    supports = getattr(scene, "supports", [])
+    conditions = boundary_conditions(disc, dict(scene.boundary), loaded, supports, where)
     log = [f"{name}: {condition}" for name, condition in scene.boundary.items()]
+    log += [f"support at ({', '.join(f'{c:g}' for c in s['point'])}): {', '.join(s['components'])}"
+            for s in supports]
+    if scene.analysis in ("static", "path", "buckling"):
+        free = free_rigid_motions(
+            disc, conditions, rotation_constraints(disc, dict(scene.boundary), where))
+        if free:
+            raise SceneError(
+                f"{where}boundary: the model is free to move as a rigid body ({'; '.join(free)}): "
+                "its tangent is singular; fix it with a boundary condition or a [[supports]] "
+                "entry, e.g. { point = [x, y, z], components = [\"uz\"] }")
+    planes, fraction = symmetry_fraction(disc, dict(scene.boundary), where)
+    stated = scene.geometry.get("fraction")
+    if stated is None and fraction is None:
+        raise SceneError(f"{where}geometry.fraction: the symmetry planes are not orthogonal; "
+                         "state the fraction of the structure the model represents")
+    extent = mesh_extent(disc.mesh)
+    share = 1.0
+    if scene.primary_load == "point":
+        share = load_share(planes, scene.loads["point"][0]["position"], extent)
 
     def point_load(entry, u, force):
         return point_load_dofs(disc.V, entry["position"], force)
@@ -339,6 +575,11 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
 
     model = assemble_model(scene, disc, conditions, log, point_load, line_load, moment_edge)
     model.probes = [surface_probe(scene, name, spec, disc) for name, spec in scene.probes.items()]
+    #: the part of the structure modelled, and the whole structure's load per unit ``load``
+    #: (a point load on k symmetry planes carries 2^-k of its whole value; distributed loads
+    #: are intensities, the same on the whole structure)
+    model.structure = {"fraction": stated if stated is not None else fraction,
+                       "load_factor": float(1.0 / share)}
     return model
 
 

@@ -35,7 +35,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 MARKERS = {"limit": ("o", "tab:red"), "bifurcation": ("s", "tab:purple")}
 #: path.csv columns that are not probes
-NOT_PROBES = ("step", "load", "negative_eigenvalues")
+NOT_PROBES = ("step", "load", "structure_load", "negative_eigenvalues")
 
 
 def plot_results(directory: Path, summary: dict, rows: list[dict], probes: list[str],
@@ -44,21 +44,25 @@ def plot_results(directory: Path, summary: dict, rows: list[dict], probes: list[
     written = []
     if not rows:
         return written
-    loads = [r["load"] for r in rows]
+    # a symmetric part model: the whole structure's load (path.csv ``structure_load``)
+    factor = summary.get("structure_load_factor", 1.0)
+    whole = "structure_load" in rows[0]
+    loads = [r["structure_load"] if whole else r["load"] for r in rows]
+    load_label = "structure load (whole structure)" if whole else "load"
     for name in probes:
         fig, ax = plt.subplots(figsize=(6, 4.5))
         ax.plot([r[name] for r in rows], loads, "-", lw=1.5, color="tab:blue", marker=".", ms=3)
         for point in summary.get("limit_points", []):
             marker, colour = MARKERS.get(point["kind"], ("x", "k"))
-            ax.plot(point["probes"].get(name), point["load"], marker, color=colour, ms=8,
-                    label=point["kind"])
+            ax.plot(point["probes"].get(name), point["load"] * factor, marker, color=colour,
+                    ms=8, label=point["kind"])
         harmonic = [b for b in summary.get("bifurcations", []) if (b.get("n") or 0) > 0]
         for point in harmonic[:1]:  # the first non-axisymmetric bifurcation
-            ax.plot(point["probes"].get(name), point["load"], "s", color="tab:purple", ms=7,
-                    label=f"first bifurcation, n = {point['n']}")
+            ax.plot(point["probes"].get(name), point["load"] * factor, "s", color="tab:purple",
+                    ms=7, label=f"first bifurcation, n = {point['n']}")
         _dedupe_legend(ax)
         ax.set_xlabel(name)
-        ax.set_ylabel("load")
+        ax.set_ylabel(load_label)
         ax.set_title(summary["scene"])
         ax.grid(alpha=0.3)
         path = _save(fig, directory / f"load-{name}.png")
@@ -70,14 +74,14 @@ def plot_results(directory: Path, summary: dict, rows: list[dict], probes: list[
             values = [r[column] for r in rows]
             left.plot(loads, values, ".-", ms=3, label=column)
             right.plot(steps, values, ".-", ms=3, label=column)
-        for ax, label in ((left, "load"), (right, "path step")):
+        for ax, label in ((left, load_label), (right, "path step")):
             ax.axhline(0.0, color="k", lw=0.8)
             ax.set_xlabel(label)
             ax.set_ylabel("frequency [Hz] (negative: imaginary)")
             ax.grid(alpha=0.3)
             ax.legend()
         for point in summary.get("limit_points", []):
-            left.axvline(point["load"], color="tab:red", ls="--", lw=0.8)
+            left.axvline(point["load"] * factor, color="tab:red", ls="--", lw=0.8)
         fig.suptitle(f"{summary['scene']}: lowest frequencies along the path")
         path = _save(fig, directory / "frequencies.png")
         written.append(path)
