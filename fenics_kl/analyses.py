@@ -43,6 +43,12 @@ class Run:
             raise SceneError(f"{scene.path}: stability.harmonics: the harmonic check is serial; "
                              f"run it on one MPI rank (got {comm.size})")
         self.model = build_model(scene, comm)
+        if scene.model == "surface":
+            from fenics_kl.models.surface import rigid_motion_error
+
+            error = rigid_motion_error(scene, self.model)
+            if error is not None:
+                raise error
         self.problem = ShellProblem(self.model)
         self.frequencies = scene.stability["frequencies"]
         self.inertia = scene.stability["inertia"] and scene.analysis == "path"

@@ -38,8 +38,14 @@ def test_pinched_cylinder(run_scene):
     (1985), 1.82488e-5 (1.8248e-5). Quarter of the closed cylinder, P3, 16 elements along the
     half length (22,197 dofs); asserted to 2%.
     """
-    value = probe(run_scene, "pinched-cylinder", "ur_load_point")
-    assert value == pytest.approx(1.82488e-5, rel=0.02)
+    summary, rows = run_scene("pinched-cylinder")
+    assert summary["converged"], summary.get("error")
+    assert summary["probes"]["ur_load_point"] == pytest.approx(1.82488e-5, rel=0.02)
+    # the whole structure's load: the published unit load P (each modelled point load lies on
+    # both symmetry planes and is P/4), in summary.json and path.csv
+    assert summary["structure_load"] == pytest.approx(1.0, rel=1e-14)
+    assert rows[-1]["structure_load"] == pytest.approx(1.0, rel=1e-14)
+    assert summary["structure_fraction"] == 0.25
 
 
 def test_hemisphere_with_hole(run_scene):
@@ -49,7 +55,13 @@ def test_hemisphere_with_hole(run_scene):
     1985 give 0.094; Belytschko et al. 1985). Quarter, P3, 16 elements along the quarter
     meridian (7,176 dofs); asserted to 2%.
     """
-    assert probe(run_scene, "hemisphere-hole", "ur_load_point") == pytest.approx(0.0935, rel=0.02)
+    summary, rows = run_scene("hemisphere-hole")
+    assert summary["converged"], summary.get("error")
+    assert summary["probes"]["ur_load_point"] == pytest.approx(0.0935, rel=0.02)
+    # the whole structure's load: the published 2 per point (each modelled point load lies on
+    # one symmetry plane and is half of it), in summary.json and path.csv
+    assert summary["structure_load"] == pytest.approx(2.0, rel=1e-14)
+    assert rows[-1]["structure_load"] == pytest.approx(2.0, rel=1e-14)
 
 
 def test_cantilever_end_shear_large_deflection(run_scene):

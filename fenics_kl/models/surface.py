@@ -266,6 +266,15 @@ def boundary_plane(surface: SurfaceMesh, name: str) -> tuple[np.ndarray, float, 
         # cell normals of a flipped neighbour would cancel: align them first
         aligned = normals * np.sign(normals @ normals[0])[:, None]
         normal = np.cross(direction, aligned.mean(axis=0))
+        normal /= np.linalg.norm(normal)
+        # flat cells along a curved shell tilt by half their angle: a coordinate plane that
+        # contains the line and lies within 30 degrees of the estimate is the intended one
+        spread = np.ptp(points, axis=0)
+        candidates = [k for k in range(3) if spread[k] <= 1e-9 * max(length, 1e-300)]
+        if candidates:
+            k = max(candidates, key=lambda k: abs(normal[k]))
+            if abs(normal[k]) >= np.cos(np.radians(30)):
+                normal = np.eye(3)[k]
     else:
         normal = vt[2] if len(sigma) == 3 else np.cross(vt[0], vt[1])
     normal = normal / np.linalg.norm(normal)
@@ -454,13 +463,26 @@ def free_rigid_motions(disc: SurfaceDiscretisation, bcs: BoundaryConditions,
         if value > 1e-10 * max(1.0, values.max()):
             continue
         t, w = v[:3], v[3:]
-        def fmt(a):
+        def fmt(a):  # "z" for a coordinate axis, else the unit vector
             a = a / np.linalg.norm(a)
-            a = a * np.sign(a[np.argmax(np.abs(a))])
-            return "(" + ", ".join(f"{c:.3g}" for c in a + 0.0) + ")"
+            a = np.where(np.abs(a) < 1e-9, 0.0, a * np.sign(a[np.argmax(np.abs(a))])) + 0.0
+            k = _axis(a)
+            return "xyz"[k] if k is not None else "(" + ", ".join(f"{c:.3g}" for c in a) + ")"
         free.append(f"translation along {fmt(t)}" if np.linalg.norm(w) < 1e-6
                     else f"rotation about an axis along {fmt(w)}")
     return free
+
+
+def rigid_motion_error(scene, model) -> SceneError | None:
+    """The one-line refusal of a static, path or buckling run whose model keeps a rigid
+    motion free (its tangent is singular), naming the motion; None if it has none."""
+    free = getattr(model, "free_motions", [])
+    if not free or scene.analysis not in ("static", "path", "buckling"):
+        return None
+    return SceneError(
+        f"{scene.path}: boundary: the model is free to move as a rigid body ({'; '.join(free)}): "
+        "its tangent is singular; fix it with a boundary condition or a [[supports]] entry, "
+        "e.g. { point = [x, y, z], components = [\"uz\"] }")
 
 
 def symmetry_fraction(disc: SurfaceDiscretisation, conditions: dict[str, str],
@@ -545,14 +567,8 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
     log = [f"{name}: {condition}" for name, condition in scene.boundary.items()]
     log += [f"support at ({', '.join(f'{c:g}' for c in s['point'])}): {', '.join(s['components'])}"
             for s in supports]
-    if scene.analysis in ("static", "path", "buckling"):
-        free = free_rigid_motions(
-            disc, conditions, rotation_constraints(disc, dict(scene.boundary), where))
-        if free:
-            raise SceneError(
-                f"{where}boundary: the model is free to move as a rigid body ({'; '.join(free)}): "
-                "its tangent is singular; fix it with a boundary condition or a [[supports]] "
-                "entry, e.g. { point = [x, y, z], components = [\"uz\"] }")
+    free = free_rigid_motions(disc, conditions,
+                              rotation_constraints(disc, dict(scene.boundary), where))
     planes, fraction = symmetry_fraction(disc, dict(scene.boundary), where)
     stated = scene.geometry.get("fraction")
     if stated is None and fraction is None:
@@ -578,6 +594,8 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
     #: the part of the structure modelled, and the whole structure's load per unit ``load``
     #: (a point load on k symmetry planes carries 2^-k of its whole value; distributed loads
     #: are intensities, the same on the whole structure)
+    #: rigid motions no condition fixes: a run refuses them (:func:`rigid_motion_error`)
+    model.free_motions = free
     model.structure = {"fraction": stated if stated is not None else fraction,
                        "load_factor": float(1.0 / share)}
     return model

@@ -1,0 +1,227 @@
+"""Symmetric part models, point supports and the whole structure's load (issue 18 items 2-4).
+
+* A quarter hemisphere with a hole under two opposite point loads keeps a free rigid
+  translation along its axis; one ``[[supports]]`` entry (uz at one node) removes it, and the
+  arclength path then reaches displacements of half the radius. Static load steps at the
+  path's loads give the same displacements to the Newton tolerance, and moving the support
+  to another node changes nothing (its reaction is zero: the loads have no axial resultant).
+  Without the support the run is refused in one line naming the free translation.
+* A cylinder octant from ``kind = "cylinder"`` (``symmetry = ["x", "y", "z"]``) is the same
+  model as the older ``scordelis_lo`` workaround at 90 degrees (its ``free`` edge set to
+  ``symmetry``): the same mesh, the same conditions, answers equal to the solver tolerance.
+* ``structure_load`` = ``load`` x 2^k for a point load on k symmetry planes (each mirror
+  image of the point coincides with it): the published whole-structure load.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import fenics_kl, read_results
+
+from fenics_kl.scene import SceneError, parse_scene
+
+HEMISPHERE = """
+[scene]
+name = "hemisphere-quarter"
+model = "surface"
+analysis = "{analysis}"
+
+[geometry]
+kind = "hemisphere"
+R = 10.0
+hole = 18.0
+symmetry = ["x", "y"]
+
+[mesh]
+elements = 4
+degree = 2
+
+[material]
+E = 6.825e7
+nu = 0.3
+thickness = 0.04
+
+[boundary]
+symmetry_x = "symmetry"
+symmetry_y = "symmetry"
+
+{supports}
+
+[loads]
+point = [
+  {{ position = [10.0, 0.0, -10.0], force = [200.0, 0.0, 0.0] }},
+  {{ position = [0.0, 10.0, -10.0], force = [0.0, -200.0, 0.0] }},
+]
+
+{control}
+
+[stability]
+inertia = false
+
+[probes]
+u_out = {{ point = [10.0, 0.0, -10.0], component = "ux" }}
+u_in = {{ point = [0.0, 10.0, -10.0], component = "uy", scale = -1.0 }}
+
+[output]
+fields = false
+plots = false
+"""
+SUPPORT = '[[supports]]\npoint = {point}\ncomponents = ["uz"]'
+PATH = "[path]\nstop_probe = \"u_in\"\nstop_value = 5.0\nstep = 0.1\nmax_step = 0.5"
+R = 10.0
+#: Newton's relative residual tolerance is 1e-10 (path correctors and static steps alike);
+#: the displacements of the two runs agreed to 4e-11 relative (seen), asserted to 1e-8
+SOLVER = 1e-8
+
+
+def run(tmp_path, name: str, text: str, check: bool = True):
+    scene = tmp_path / f"{name}.toml"
+    scene.write_text(text)
+    result = fenics_kl("run", str(scene), "--out", str(tmp_path / name), "-q", check=check)
+    return result if not check else read_results(tmp_path / name)
+
+
+def hemisphere(analysis: str, support: str | None, control: str) -> str:
+    supports = SUPPORT.format(point=support) if support else ""
+    return HEMISPHERE.format(analysis=analysis, supports=supports, control=control)
+
+
+def test_quarter_hemisphere_path_agrees_with_static_steps(tmp_path):
+    summary, rows = run(tmp_path, "path", hemisphere("path", "[10.0, 0.0, -10.0]", PATH))
+    assert summary["converged"], summary.get("error")
+    assert summary["failed_increments"] == 0
+    assert rows[-1]["u_in"] >= 0.5 * R  # displacements of the order of the radius
+    loads = [row["load"] for row in rows[1:]]
+    steps = "[solver]\nload_steps = [" + ", ".join(repr(v) for v in loads) + "]"
+    for support in ("[10.0, 0.0, -10.0]", "[0.0, 10.0, -10.0]"):  # a load point, the other
+        static, static_rows = run(tmp_path, f"static-{support[1:3]}",
+                                  hemisphere("static", support, steps))
+        assert static["converged"], static.get("error")
+        assert len(static_rows) == len(loads)  # one row per load step
+        for row, other in zip(rows[1:], static_rows, strict=True):
+            assert other["load"] == row["load"]
+            for name in ("u_out", "u_in"):
+                assert other[name] == pytest.approx(row[name], rel=SOLVER), (row["load"], name)
+    # each modelled load lies on one symmetry plane: half of the whole structure's
+    assert summary["structure_load_factor"] == 2.0 and summary["structure_fraction"] == 0.25
+    assert [row["structure_load"] for row in rows] == [2 * row["load"] for row in rows]
+
+
+def test_free_rigid_translation_is_refused_in_one_line(tmp_path):
+    result = run(tmp_path, "free", hemisphere("path", None, PATH), check=False)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    assert "translation along z" in lines[0] and "[[supports]]" in lines[0], lines[0]
+
+
+def test_support_far_from_every_node_is_refused(tmp_path):
+    text = hemisphere("static", "[10.0, 0.0, -9.0]", "[solver]\nload_steps = [1.0]")
+    result = run(tmp_path, "far", text, check=False)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert "supports[0].point" in lines[0] and "no mesh node within" in lines[0], lines[0]
+
+
+@pytest.mark.parametrize(("entry", "key"), [
+    ({"point": [0.0, 0.0], "components": ["uz"]}, "supports[0].point"),
+    ({"point": [0.0, 0.0, 0.0], "components": ["uw"]}, "supports[0].components"),
+    ({"point": [0.0, 0.0, 0.0], "components": ["uz"], "where": 1}, "supports[0].where"),
+])
+def test_bad_support_entries(entry, key):
+    data = {
+        "scene": {"name": "s", "model": "surface"},
+        "geometry": {"kind": "circular_plate", "radius": 1.0},
+        "material": {"E": 1.0, "nu": 0.3, "thickness": 0.1},
+        "loads": {"pressure": {"magnitude": 1.0}},
+        "supports": [entry],
+    }
+    with pytest.raises(SceneError, match=key.replace("[", r"\[").replace("]", r"\]")):
+        parse_scene(data, "s.toml")
+
+
+CYLINDER = """
+[scene]
+name = "{name}"
+model = "surface"
+analysis = "static"
+
+[geometry]
+{geometry}
+
+[mesh]
+elements = {elements}
+degree = 2
+
+[material]
+E = 3.0e6
+nu = 0.3
+thickness = 3.0
+
+[effects]
+geometric_nonlinearity = false
+
+[boundary]
+{boundary}
+
+[loads]
+point = [{{ position = [0.0, 0.0, 300.0], force = [0.0, 0.0, -0.25] }}]
+
+[probes]
+crown = {{ point = [0.0, 0.0, 300.0], component = "uz" }}
+side = {{ point = [0.0, 300.0, 0.0], component = "uy" }}
+mid = {{ point = [150.0, 212.13203435596427, 212.13203435596427], component = "uy" }}
+end = {{ point = [300.0, 0.0, 300.0], component = "ux" }}
+
+[output]
+fields = false
+plots = false
+"""
+
+
+def test_cylinder_octant_equals_the_scordelis_lo_workaround(tmp_path):
+    """The octant of the pinched cylinder (x, y, z >= 0) two ways, 4 x 6 P2 elements."""
+    octant = CYLINDER.format(
+        name="octant", elements=8,  # along the whole length: 4 on the modelled half
+        geometry='kind = "cylinder"\nR = 300.0\nL = 600.0\nsymmetry = ["x", "y", "z"]',
+        boundary='symmetry_x = "symmetry"\nsymmetry_y = "symmetry"\nsymmetry_z = "symmetry"\n'
+                 'end = "diaphragm"')
+    workaround = CYLINDER.format(
+        name="workaround", elements=4,  # along the modelled half
+        geometry='kind = "scordelis_lo"\nR = 300.0\nL = 600.0\nangle = 90.0',
+        boundary='symmetry_x = "symmetry"\nsymmetry_y = "symmetry"\nfree = "symmetry"\n'
+                 'diaphragm = "diaphragm"')
+    first, _ = run(tmp_path, "octant", octant)
+    second, _ = run(tmp_path, "workaround", workaround)
+    assert first["converged"] and second["converged"]
+    assert first["dofs"] == second["dofs"]
+    scale = max(abs(v) for v in second["probes"].values())
+    assert scale > 0
+    for name, value in second["probes"].items():
+        assert first["probes"][name] == pytest.approx(value, rel=SOLVER, abs=SOLVER * scale)
+    for summary in (first, second):  # the load point lies on the planes x = 0 and y = 0
+        assert summary["structure_fraction"] == 0.125
+        assert summary["structure_load"] == 4 * summary["load"]
+
+
+@pytest.mark.parametrize(("symmetry", "names", "area"), [
+    (["x", "y", "z"], {"symmetry_x", "symmetry_y", "symmetry_z", "end"}, 1 / 8),
+    (["y"], {"symmetry_y", "end0", "end1"}, 1 / 2),
+    (["z"], {"symmetry_z", "end0", "end1"}, 1 / 2),
+    (["x"], {"symmetry_x", "end"}, 1 / 2),
+])
+def test_cylinder_cuts_name_their_boundaries(symmetry, names, area):
+    """Closed cylinder R = 1, L = 2 cut by coordinate planes: boundary names and the area
+    (a fraction of 4 pi, to the P1 chord error of 12 elements round)."""
+    from fenics_kl.geometry.surfaces import cylinder
+    from fenics_kl.models.surface import boundary_plane, build_surface_discretisation
+
+    surface = cylinder(1.0, 2.0, symmetry=tuple(symmetry), elements=12)
+    assert set(surface.boundaries) == names
+    disc = build_surface_discretisation(surface, degree=2)
+    assert disc.reference_area() == pytest.approx(area * 4 * np.pi, rel=1e-3)
+    for name in names:  # the fitted plane is the generator's exact one
+        normal, _, deviation = boundary_plane(surface, name)
+        assert deviation < 1e-9
+        assert np.allclose(np.abs(normal), np.abs(surface.planes[name]), atol=1e-9)
