@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import json
 import logging
+import signal
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from mpi4py import MPI
@@ -255,6 +259,9 @@ def run_static(run: Run) -> bool:
                 return False
             trial = current + 0.5 * (trial - current)
         run.record(step, x, current, iterations)
+        if interrupted(run.comm):
+            run.summary["status"] = f"interrupted after step {step}"
+            raise KeyboardInterrupt
     return True
 
 
@@ -335,6 +342,11 @@ def run_path(run: Run) -> bool:
         if checkpoints.due(critical=_critical_count(run) > known):
             _checkpoint(run, pending, key)
             pending = None
+        if interrupted(run.comm):  # Ctrl-C: stop at this converged state, resumable from it
+            if pending is not None:
+                _checkpoint(run, pending, key)
+            run.summary["status"] = f"interrupted after step {point.step}"
+            raise KeyboardInterrupt
         if control["stop_at_limit"] and any(c.kind == "limit" for c in stable.critical):
             stopped = f"stopped at the first limit point (step {point.step})"
             break
@@ -555,6 +567,44 @@ def _surface_bifurcation(run: Run, entry: dict) -> None:
     _add_bifurcation(run, bifurcation)
 
 
+#: a Ctrl-C received while an analysis runs (see :func:`deferred_interrupt`)
+_INTERRUPT = {"pending": False}
+
+
+@contextmanager
+def deferred_interrupt() -> Iterator[None]:
+    """Hold back Ctrl-C (SIGINT) until the next converged state.
+
+    A ``KeyboardInterrupt`` raised inside a PETSc callback (residual, Jacobian) becomes a
+    PETSc error there: the corrector counts as failed, the vector it was reading stays
+    locked and every retry fails with PETSc error 73. So the first Ctrl-C only sets a flag,
+    which the analyses check after each recorded state (:func:`interrupted`); a second one
+    raises at once. Only in the main thread (signal handlers live there)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        if _INTERRUPT["pending"]:
+            raise KeyboardInterrupt
+        _INTERRUPT["pending"] = True
+        log.warning("interrupted: stopping at the next converged state (Ctrl-C again: now)")
+
+    _INTERRUPT["pending"] = False
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _INTERRUPT["pending"] = False
+
+
+def interrupted(comm: MPI.Comm) -> bool:
+    """Whether a Ctrl-C is pending on any rank (collective: all ranks stop at one state)."""
+    return bool(comm.allreduce(int(_INTERRUPT["pending"]), op=MPI.MAX))
+
+
 ANALYSES = {"static": run_static, "modal": run_modal, "path": run_path,
             "buckling": run_buckling}
 
@@ -573,7 +623,8 @@ def run_scene(scene: Scene, out: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
     run = Run(scene, Path(out), comm, resume)
     converged = False
     try:
-        converged = ANALYSES[scene.analysis](run)
+        with deferred_interrupt():
+            converged = ANALYSES[scene.analysis](run)
     finally:
         summary = run.finish(converged)
     return summary

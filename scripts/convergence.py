@@ -35,7 +35,7 @@ BENCHMARKS = {
 }
 ELEMENTS = {
     "scordelis-lo": (4, 8, 16, 32),
-    "pinched-cylinder": (8, 16, 32),
+    "pinched-cylinder": (16, 32, 64),  # along the whole length (the cylinder kind): 8, 16, 32
     "hemisphere-hole": (8, 16, 32),
 }
 

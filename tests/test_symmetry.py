@@ -225,3 +225,140 @@ def test_cylinder_cuts_name_their_boundaries(symmetry, names, area):
         normal, _, deviation = boundary_plane(surface, name)
         assert deviation < 1e-9
         assert np.allclose(np.abs(normal), np.abs(surface.planes[name]), atol=1e-9)
+
+
+USER = """
+[scene]
+name = "user-symmetry"
+model = "surface"
+analysis = "static"
+[geometry]
+kind = "gmsh"
+path = "{path}"
+[mesh]
+degree = 2
+[material]
+E = 1e6
+nu = 0.3
+thickness = 0.01
+[effects]
+geometric_nonlinearity = false
+[boundary]
+{boundary}
+[loads]
+pressure = {{ magnitude = {pressure}, kind = "dead" }}
+[probes]
+w = {{ point = [0.0, 0.0, 0.0], component = "uz", scale = -1.0 }}
+[output]
+fields = false
+plots = false
+"""
+
+
+def user_run(tmp_path, geo: str, boundary: str, pressure: float = 1.0, check: bool = False):
+    (tmp_path / "shell.geo").write_text(geo)
+    text = USER.format(path="shell.geo", boundary=boundary, pressure=pressure)
+    return run(tmp_path, "user", text, check=check)
+
+
+def assert_one_line(result, *words: str) -> None:
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    for word in words:
+        assert word in lines[0], lines[0]
+
+
+#: a bilinear (Coons) patch over a skew quadrilateral: its boundary "bent" (three sides) is
+#: not planar, "edge" (the fourth side) is
+SKEW = """
+Point(1) = {0, 0, 0, 0.25}; Point(2) = {1, 0, 0, 0.25};
+Point(3) = {1, 1, 0.5, 0.25}; Point(4) = {0, 1, 0, 0.25};
+Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};
+Curve Loop(1) = {1, 2, 3, 4}; Surface(1) = {1};
+Physical Curve("bent") = {1, 2, 3}; Physical Curve("edge") = {4}; Physical Surface("shell") = {1};
+"""
+
+
+@pytest.mark.parametrize("condition", ["symmetry", "diaphragm"])
+def test_non_planar_user_boundary_is_refused_in_one_line(tmp_path, condition):
+    result = user_run(tmp_path, SKEW, f'bent = "{condition}"\nedge = "clamped"')
+    assert_one_line(result, "boundary.bent", condition, "planar")
+
+
+def test_user_mesh_without_physical_curves_is_named(tmp_path):
+    geo = SKEW.split("Physical")[0] + 'Physical Surface("shell") = {1};\n'
+    result = user_run(tmp_path, geo, 'edge = "clamped"')
+    assert_one_line(result, "boundary.edge", "shell.geo", "no physical curves")
+
+
+def test_inclined_user_plane_is_refused_in_one_line(tmp_path):
+    """A flat square rotated 30 degrees about z: its side planes are not coordinate planes."""
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    rotated = [(float(c * x - s * y), float(s * x + c * y)) for x, y in corners]
+    points = "".join(f"Point({i + 1}) = {{{x!r}, {y!r}, 0, 0.25}};\n"
+                     for i, (x, y) in enumerate(rotated))
+    geo = points + SKEW.split("\n", 3)[3].replace("Surface(1)", "Plane Surface(1)", 1)
+    result = user_run(tmp_path, geo, 'edge = "symmetry"\nbent = "clamped"')
+    assert_one_line(result, "boundary.edge", "coordinate plane", "normal")
+
+
+#: a quarter of a disk of radius 1 in z = 0, second-order triangles (curved rim)
+QUARTER_DISK = """
+SetFactory("Built-in");
+Point(1) = {0, 0, 0, 0.125}; Point(2) = {1, 0, 0, 0.125}; Point(3) = {0, 1, 0, 0.125};
+Line(1) = {1, 2}; Circle(2) = {2, 1, 3}; Line(3) = {3, 1};
+Curve Loop(1) = {1, 2, 3}; Plane Surface(1) = {1};
+Physical Curve("cut_y") = {1}; Physical Curve("rim") = {2}; Physical Curve("cut_x") = {3};
+Physical Surface("plate") = {1};
+Mesh.ElementOrder = 2;
+"""
+
+
+def test_symmetry_on_user_boundaries_gives_the_clamped_plate(tmp_path):
+    """A quarter of a clamped circular plate from a user .geo, symmetry on its straight cuts
+    (planes fitted: x = 0 and y = 0): centre deflection q a^4 / (64 D) (linear, thin plate)."""
+    E, nu, h, a, q = 1e6, 0.3, 0.01, 1.0, 1e-3
+    D = E * h**3 / (12 * (1 - nu**2))
+    summary, _ = user_run(tmp_path, QUARTER_DISK, 'cut_x = "symmetry"\ncut_y = "symmetry"\n'
+                          'rim = "clamped"', pressure=q, check=True)
+    assert summary["converged"], summary.get("error")
+    # P2 on h = a/8 with the interior penalty: the plate of NOTES is within 1.7% at h = 1/16
+    assert summary["probes"]["w"] == pytest.approx(q * a**4 / (64 * D), rel=0.03)
+    assert summary["structure_fraction"] == 0.25
+
+
+def test_ctrl_c_inside_a_corrector_stops_cleanly(tmp_path):
+    """SIGINT while a path runs (most of its time is inside SNES correctors): exit 130, every
+    converged row kept, no PETSc error, no failed increment counted, the summary says why."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from conftest import ROOT
+
+    slow = PATH.replace("step = 0.1\nmax_step = 0.5", "step = 0.002\nmax_step = 0.002")
+    scene = tmp_path / "slow.toml"
+    scene.write_text(hemisphere("path", "[10.0, 0.0, -10.0]", slow))
+    out = tmp_path / "slow"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "fenics_kl", "run", str(scene), "--out", str(out), "-q"],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    csv = out / "path.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and process.poll() is None:
+        if csv.exists() and len(csv.read_text().splitlines()) > 10:
+            break
+        time.sleep(0.01)
+    assert process.poll() is None, "the run ended before it could be interrupted"
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "PETSc" not in stderr and "Traceback" not in stderr, stderr
+    summary, rows = read_results(out)
+    assert summary["failed_increments"] == 0
+    assert summary["status"] == f"interrupted after step {summary['steps']}"
+    assert [row["step"] for row in rows] == list(range(summary["steps"] + 1))
