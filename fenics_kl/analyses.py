@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import signal
 import threading
 import time
@@ -303,7 +304,15 @@ def run_path(run: Run) -> bool:
     )
     x0 = problem.create_vector()
     x0.set(0.0)
-    continuation = Continuation(problem, x0, 0.0, settings)
+    singular = ("the tangent at the unloaded state is singular ({}): a rigid motion or a "
+                "mechanism is left free; fix it with a boundary condition or a [[supports]] entry")
+    try:
+        continuation = Continuation(problem, x0, 0.0, settings)
+    except PETSc.Error as error:  # MUMPS: a zero pivot in the first factorisation
+        raise AnalysisError(singular.format(f"PETSc error {error.ierr} in its "
+                                            "factorisation")) from None
+    if not math.isfinite(continuation.u_scale):
+        raise AnalysisError(singular.format("its linear response is not finite"))
     key = scene_hash(scene.raw)
     resume = _resume(run, key) if run.resume else None
     tracker = _harmonic_tracker(run, continuation, resume) if run.harmonics is not None else None

@@ -362,3 +362,29 @@ def test_ctrl_c_inside_a_corrector_stops_cleanly(tmp_path):
     assert summary["failed_increments"] == 0
     assert summary["status"] == f"interrupted after step {summary['steps']}"
     assert [row["step"] for row in rows] == list(range(summary["steps"] + 1))
+
+
+@pytest.mark.mpi
+def test_supports_and_fitted_planes_under_two_ranks(tmp_path):
+    """The point support (owner and ghosts), the rigid-motion check and the planes fitted to
+    a user mesh's boundaries are the same on two ranks: rows equal to the solver tolerance."""
+    cases = [("hemisphere", hemisphere("path", "[10.0, 0.0, -10.0]", PATH), None),
+             ("disk", USER.format(path="shell.geo", pressure=1e-3,
+                                  boundary='cut_x = "symmetry"\ncut_y = "symmetry"\n'
+                                           'rim = "clamped"'), QUARTER_DISK)]
+    for name, text, geo in cases:
+        if geo is not None:
+            (tmp_path / "shell.geo").write_text(geo)
+        scene = tmp_path / f"{name}.toml"
+        scene.write_text(text)
+        results = []
+        for ranks in (1, 2):
+            out = tmp_path / f"{name}-n{ranks}"
+            fenics_kl("run", str(scene), "--out", str(out), "-q", ranks=ranks)
+            results.append(read_results(out))
+        (serial_summary, serial), (summary, parallel) = results
+        assert summary["ranks"] == 2 and summary["converged"] and serial_summary["converged"]
+        assert len(serial) == len(parallel) >= 1
+        for a, b in zip(serial, parallel, strict=True):
+            for key in a:
+                assert b[key] == pytest.approx(a[key], rel=SOLVER, abs=1e-14), (name, key)

@@ -237,14 +237,16 @@ def boundary_points(surface: SurfaceMesh, name: str) -> tuple[np.ndarray, np.nda
     fdim = msh.topology.dim - 1
     facets = surface.facets(name)
     msh.topology.create_connectivity(fdim, msh.topology.dim)
-    nodes = dmesh.entities_to_geometry(msh, fdim, facets).ravel()
-    f2c = msh.topology.connectivity(fdim, msh.topology.dim)
-    cells = np.array([f2c.links(f)[0] for f in facets], dtype=np.int32)
-    corners = msh.geometry.x[dmesh.entities_to_geometry(msh, msh.topology.dim, cells)]
-    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    normals = normals.reshape(-1, 3)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True) if len(normals) else 1.0
-    points = np.vstack(msh.comm.allgather(msh.geometry.x[nodes]))
+    local, normals = np.zeros((0, 3)), np.zeros((0, 3))
+    if facets.size:  # (entities_to_geometry of no entities raises SIGFPE in dolfinx 0.9)
+        nodes = dmesh.entities_to_geometry(msh, fdim, facets).ravel()
+        f2c = msh.topology.connectivity(fdim, msh.topology.dim)
+        cells = np.array([f2c.links(f)[0] for f in facets], dtype=np.int32)
+        corners = msh.geometry.x[dmesh.entities_to_geometry(msh, msh.topology.dim, cells)]
+        normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        local = msh.geometry.x[nodes]
+    points = np.vstack(msh.comm.allgather(local))
     return points, np.vstack(msh.comm.allgather(normals))
 
 
@@ -375,8 +377,11 @@ AXES = {"ux": 0, "uy": 1, "uz": 2}
 def mesh_extent(msh: dmesh.Mesh) -> float:
     """Largest side of the mesh's bounding box (all ranks)."""
     x = msh.geometry.x
-    low = msh.comm.allreduce(x.min(axis=0) if len(x) else np.full(3, np.inf), op=MPI.MIN)
-    high = msh.comm.allreduce(x.max(axis=0) if len(x) else np.full(3, -np.inf), op=MPI.MAX)
+    local_low = x.min(axis=0) if len(x) else np.full(3, np.inf)
+    local_high = x.max(axis=0) if len(x) else np.full(3, -np.inf)
+    low, high = np.empty(3), np.empty(3)
+    msh.comm.Allreduce(np.ascontiguousarray(local_low, dtype=float), low, op=MPI.MIN)
+    msh.comm.Allreduce(np.ascontiguousarray(local_high, dtype=float), high, op=MPI.MAX)
     return float((high - low).max())
 
 
