@@ -388,3 +388,30 @@ def test_supports_and_fitted_planes_under_two_ranks(tmp_path):
         for a, b in zip(serial, parallel, strict=True):
             for key in a:
                 assert b[key] == pytest.approx(a[key], rel=SOLVER, abs=1e-14), (name, key)
+
+
+@pytest.mark.parametrize(("kind", "parameters", "names", "area"), [
+    ("rectangular_plate", {"Lx": 2.0, "Ly": 1.0, "symmetry": ("x", "y")},
+     {"symmetry_x", "symmetry_y", "right", "top"}, 2.0 / 4),
+    ("rectangular_plate", {"Lx": 2.0, "Ly": 1.0, "symmetry": ("y",)},
+     {"symmetry_y", "left", "right", "top"}, 2.0 / 2),
+    ("circular_plate", {"radius": 1.0, "symmetry": ("y",)}, {"symmetry_y", "edge"}, np.pi / 2),
+    ("spherical_cap", {"R": 1.0, "a": 0.6, "symmetry": ("x",)}, {"symmetry_x", "edge"},
+     np.pi * (1 - 0.8)),  # 2 pi R^2 (1 - cos) / 2, cos = 0.8
+    ("hemisphere", {"R": 1.0, "hole": 18.0, "symmetry": ("x",)},
+     {"symmetry_x", "equator", "hole"}, np.pi * np.cos(np.radians(18.0))),
+])
+def test_half_and_quarter_models_of_the_other_kinds(kind, parameters, names, area):
+    """Boundary names, exact symmetry planes (fitted plane = generator's) and the area of the
+    part: the whole's (closed forms) over 2 or 4, to the P2 geometry error of 8 elements."""
+    from fenics_kl.geometry.surfaces import generate
+    from fenics_kl.models.surface import boundary_plane, build_surface_discretisation
+
+    surface = generate(kind, parameters, elements=8)
+    assert set(surface.boundaries) == names
+    disc = build_surface_discretisation(surface, degree=2)
+    assert disc.reference_area() == pytest.approx(area, rel=1e-3)
+    for name in names & {"symmetry_x", "symmetry_y"}:
+        normal, _, deviation = boundary_plane(surface, name)
+        assert deviation < 1e-9
+        assert np.allclose(np.abs(normal), np.abs(surface.planes[name]), atol=1e-9)
