@@ -771,8 +771,9 @@ def scordelis_lo(R: float = 25.0, L: float = 50.0, angle: float = 40.0, size=Non
         build = _rectangle(0, L / 2, 0, half, h, ("symmetry_y", "diaphragm", "free", "symmetry_x"),
                            counts)
         # the straight edge lies in the plane through the axis at ``angle`` (normal
-        # (0, cos, -sin)): a symmetry plane where that is a coordinate plane (90 or 180
-        # degrees: an octant or a quarter of a closed cylinder, e.g. the pinched cylinder)
+        # (0, cos, -sin)): a coordinate plane at 90 or 180 degrees, where it can be given
+        # ``symmetry`` (an octant or a quarter of a closed cylinder; the ``cylinder`` kind
+        # with ``symmetry`` names those edges for what they are)
         a = np.radians(angle)
         planes = {"symmetry_x": E_X, "symmetry_y": E_Y, "diaphragm": E_X,
                   "free": np.array([0.0, np.cos(a), -np.sin(a)])}
