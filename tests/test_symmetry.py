@@ -324,8 +324,8 @@ def test_symmetry_on_user_boundaries_gives_the_clamped_plate(tmp_path):
     summary, _ = user_run(tmp_path, QUARTER_DISK, 'cut_x = "symmetry"\ncut_y = "symmetry"\n'
                           'rim = "clamped"', pressure=q, check=True)
     assert summary["converged"], summary.get("error")
-    # P2 on h = a/8 with the interior penalty: the plate of NOTES is within 1.7% at h = 1/16
-    assert summary["probes"]["w"] == pytest.approx(q * a**4 / (64 * D), rel=0.03)
+    # P2 on h = a/8, curved (second-order) rim: 4.6e-4 off (seen); asserted to 0.5%
+    assert summary["probes"]["w"] == pytest.approx(q * a**4 / (64 * D), rel=5e-3)
     assert summary["structure_fraction"] == 0.25
 
 
