@@ -15,6 +15,7 @@ a final table of the critical points; ``run.log`` (and ``-v``) gets every step a
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from dataclasses import dataclass
@@ -73,6 +74,12 @@ class Run:
                              f"run it on one MPI rank (got {comm.size})")
         log.info("building the %s model of %s", scene.model, scene.name)
         self.model = build_model(scene, comm)
+        if scene.model == "surface":
+            from fenics_kl.models.surface import rigid_motion_error
+
+            error = rigid_motion_error(scene, self.model)
+            if error is not None:
+                raise error
         self.timings = {"build": time.perf_counter() - self.start}
         log.info("compiling forms (seconds once cached; the first time on this machine "
                  "10-60 s for a surface model)...")
@@ -82,7 +89,13 @@ class Run:
                  self.problem.jit_time, self.problem.size, comm.size)
         self.frequencies = scene.stability["frequencies"]
         self.inertia = scene.stability["inertia"] and scene.analysis == "path"
-        columns = ["step", "load", *[p.name for p in self.model.probes]]
+        # a symmetric part model also reports the whole structure's load (models/surface.py)
+        structure = getattr(self.model, "structure", None) or {}
+        self.structure_factor = structure.get("load_factor", 1.0)
+        self.structure_fraction = structure.get("fraction", 1.0)
+        self.part_model = self.structure_fraction != 1.0 or self.structure_factor != 1.0
+        columns = ["step", "load", *(["structure_load"] if self.part_model else []),
+                   *[p.name for p in self.model.probes]]
         columns += [f"f{i + 1}_hz" for i in range(self.frequencies)]
         if self.inertia:
             columns.append("negative_eigenvalues")
@@ -120,6 +133,9 @@ class Run:
             self.summary["frequencies_hz"] = []
         if self.harmonics is not None:
             self.summary["bifurcations"] = []
+        if self.part_model:
+            self.summary["structure_fraction"] = self.structure_fraction
+            self.summary["structure_load_factor"] = self.structure_factor
         self._stability = None
 
     # -- helpers --------------------------------------------------------------------------
@@ -158,6 +174,8 @@ class Run:
         self.problem.set_state(x, load)
         self._last = (x.copy(), load)
         row = {"step": step, "load": load, **self.probe_values()}
+        if self.part_model:
+            row["structure_load"] = load * self.structure_factor
         if self.frequencies:
             if frequencies is None:
                 state = self.stability()(x, load)
@@ -181,6 +199,8 @@ class Run:
         self.summary["newton_iterations"] += iterations
         self.summary["probes"] = {p.name: row[p.name] for p in self.model.probes}
         self.summary["load"] = load
+        if self.part_model:
+            self.summary["structure_load"] = load * self.structure_factor
         if checkpoint:
             self.checkpoint()
         probes = "  ".join(f"{k} {row[k]: .6e}" for k in self.summary["probes"])
@@ -295,6 +315,9 @@ def run_static(run: Run) -> bool:
                 return False
             trial = current + 0.5 * (trial - current)
         run.record(step, x, current, iterations)
+        if stop_requested(run.comm):
+            run.summary["status"] = f"interrupted after step {step}"
+            raise KeyboardInterrupt
     return True
 
 
@@ -339,7 +362,15 @@ def run_path(run: Run) -> bool:
     watched = run.inertia or run.frequencies > 0
     # the monitor reads the inertia from the factorisation the path computed at each state
     tangent = run.stability().tangent_solver if watched else None
-    continuation = Continuation(problem, x0, 0.0, settings, tangent=tangent)
+    singular = ("the tangent at the unloaded state is singular ({}): a rigid motion or a "
+                "mechanism is left free; fix it with a boundary condition or a [[supports]] entry")
+    try:
+        continuation = Continuation(problem, x0, 0.0, settings, tangent=tangent)
+    except PETSc.Error as error:  # MUMPS: a zero pivot in the first factorisation
+        raise AnalysisError(singular.format(f"PETSc error {error.ierr} in its "
+                                            "factorisation")) from None
+    if not math.isfinite(continuation.u_scale):
+        raise AnalysisError(singular.format("its linear response is not finite"))
     key = scene_hash(scene.raw)
     resume = _resume(run, key) if run.resume else None
     tracker = _harmonic_tracker(run, continuation, resume) if run.harmonics is not None else None
@@ -388,6 +419,7 @@ def run_path(run: Run) -> bool:
             pending = None
         if interrupted:
             log.warning("interrupted at step %d (checkpoint saved there)", point.step)
+            run.summary["status"] = f"interrupted after step {point.step}"
             raise KeyboardInterrupt
         if control["stop_at_limit"] and any(c.kind == "limit" for c in stable.critical):
             stopped = f"stopped at the first limit point (step {point.step})"
@@ -748,6 +780,8 @@ def _critical_point(run: Run, critical, step: int) -> dict:
             "singular augmented system, e.g. two critical points close together); the load is "
             "the linear interpolation of the crossing eigenvalue's zero between converged "
             "states; a smaller [path] max_step resolves it")
+    if run.part_model:
+        entry["structure_load"] = critical.load * run.structure_factor
     revolution = run.scene.model == "surface" and run.scene.geometry["kind"] in REVOLUTION_KINDS
     if revolution and critical.mode is not None:
         entry["wave_number"] = circumferential_wave_number(run.model.u.function_space,

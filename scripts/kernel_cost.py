@@ -27,8 +27,8 @@ from dolfinx.fem import petsc as fem_petsc
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fenics_kl.models.build import build_model  # noqa: E402
 from fenics_kl.compat import with_quadrature_degree  # noqa: E402
+from fenics_kl.models.build import build_model  # noqa: E402
 from fenics_kl.models.problem import JIT_OPTIONS  # noqa: E402
 from fenics_kl.scene import load_scene, parse_scene  # noqa: E402
 
