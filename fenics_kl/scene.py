@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fenics_kl.references import READS, REFERENCES
+
 
 class SceneError(ValueError):
     """Bad scene input: the message is one line ``FILE: KEY: what is allowed``."""
@@ -176,6 +178,18 @@ LOADS = {
                                     "positive rolls the shell towards its reference normal"),
     },
 }
+REFERENCE = {
+    "read": Key(str, choices=tuple(READS), help="the result compared (see fenics_kl.references)"),
+    "value": Key((int, float, str), help="a name in fenics_kl.references, or a number"),
+    "rtol": Key(Real, minimum=0, help="relative tolerance"),
+    "atol": Key(Real, 0.0, minimum=0, help="absolute tolerance, in the result's units"),
+    "index": Key(int, 1, minimum=1, help="k-th limit point, bifurcation, frequency, ..."),
+    "probe": Key(str, None, help="probe read (probe, limit_probe)"),
+    "at_load": Key(Real, None, help="probe: at the recorded state of this load"),
+    "source": Key(str, "", help="where the value comes from (required for a number)"),
+    "note": Key(str, "", help="why the tolerance is what it is"),
+    "open": Key(str, "", help="a known, unresolved disagreement: expected to fail"),
+}
 LISTS = ("point", "line", "moment")  # load kinds that take a list of tables
 LOAD_ORDER = ("pressure", "point", "line", "self_weight", "moment")
 
@@ -203,6 +217,7 @@ class Scene:
     probes: dict
     output: dict
     raw: dict = field(repr=False, default_factory=dict)
+    references: dict = field(default_factory=dict)
 
 
 def _check(where: str, key: str, value: Any, spec: Key) -> Any:
@@ -266,7 +281,7 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
     from fenics_kl.geometry import validate_geometry
 
     prefix = f"{path}: "
-    top = set(SCHEMA) | {"geometry", "boundary", "loads", "probes"}
+    top = set(SCHEMA) | {"geometry", "boundary", "loads", "probes", "reference"}
     unknown = sorted(set(data) - top)
     if unknown:
         allowed = ", ".join(sorted(top))
@@ -381,7 +396,49 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
         material=tables["material"], effects=tables["effects"], boundary=boundary, loads=loads,
         primary_load=primary, solver=solver, path_control=tables["path"],
         stability=stability, probes=probes, output=tables["output"], raw=data,
+        references=_parse_references(prefix, data.get("reference", {}), analysis, probes,
+                                     stability),
     )
+
+
+def _parse_references(prefix: str, data: Any, analysis: str, probes: dict,
+                      stability: dict) -> dict[str, dict]:
+    """``[reference]``: name = {read, value, rtol, ...}, each checked against the scene (the
+    probe it reads exists, the quantity exists for the analysis, a named value is known)."""
+    if not isinstance(data, dict):
+        raise SceneError(f"{prefix}reference: expected a table of name = {{read, value, rtol}}")
+    entries = {}
+    for name, table in data.items():
+        where = f"{prefix}reference.{name}."
+        entry = validate_table(where, table, REFERENCE)
+        needs_probe, analyses = READS[entry["read"]]
+        if analysis not in analyses:
+            raise SceneError(f"{where}read: {entry['read']!r} is not a result of a {analysis} "
+                             f"analysis; allowed: " + ", ".join(
+                                 r for r, (_, a) in READS.items() if analysis in a))
+        if needs_probe and entry["probe"] not in probes:
+            raise SceneError(f"{where}probe: read {entry['read']!r} needs one of the probes "
+                             f"({', '.join(probes) or 'none defined'}), got {entry['probe']!r}")
+        if not needs_probe and entry["probe"] is not None:
+            raise SceneError(f"{where}probe: not used by read {entry['read']!r}; allowed: "
+                             "only with read 'probe' or 'limit_probe'")
+        if entry["at_load"] is not None and entry["read"] != "probe":
+            raise SceneError(f"{where}at_load: only with read 'probe'")
+        if entry["read"] == "frequency" and analysis != "modal" \
+                and entry["index"] > stability["frequencies"]:
+            raise SceneError(f"{where}index: frequency {entry['index']} is not computed; "
+                             f"allowed: 1 ... stability.frequencies = {stability['frequencies']}")
+        value = entry["value"]
+        if isinstance(value, str) and value not in REFERENCES:
+            family = value.split(".")[0]
+            known = [k for k in REFERENCES if k.split(".")[0] == family] or list(REFERENCES)
+            raise SceneError(f"{where}value: {value!r} is not a known reference; allowed: a "
+                             f"number with a source, or one of {', '.join(known)}")
+        if not isinstance(value, str) and not entry["source"]:
+            raise SceneError(f"{where}source: required with a numeric value (where it comes "
+                             "from)")
+        entries[name] = entry
+    return entries
 
 
 def _check_harmonics(where: str, model: str, analysis: str, boundary: dict, loads: dict) -> None:

@@ -44,6 +44,22 @@ def read_results(out: Path) -> tuple[dict, list[dict[str, float]]]:
     return summary, read_rows(out / "path.csv")
 
 
+@pytest.fixture(scope="session")
+def shipped_run(tmp_path_factory):
+    """``shipped_run(name)`` -> (summary, rows) of ``scenes/<name>.toml`` run as shipped, once
+    per session: the reference test and the tests asserting more of the same run share it."""
+    done: dict[str, tuple[dict, list[dict[str, float]]]] = {}
+
+    def run(name: str):
+        if name not in done:
+            out = tmp_path_factory.mktemp(name)
+            fenics_kl("run", str(SCENES / f"{name}.toml"), "--out", str(out), "-q")
+            done[name] = read_results(out)
+        return done[name]
+
+    return run
+
+
 @pytest.fixture
 def run_scene(tmp_path):
     """``run_scene(name_or_path, ranks=1, *extra)`` -> (summary, rows) of a finished run."""

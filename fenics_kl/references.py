@@ -1,0 +1,300 @@
+"""Independent references of the shipped scenes: published tables (held once, here) and
+closed forms (computed, with scipy.special where special functions are needed).
+
+A scene's ``[reference]`` table names a value of :data:`REFERENCES` by its key (for
+example ``value = "paper.table4.lambda4.upper_limit"``); :func:`expected` evaluates it for
+that scene, in the units its results report (loads in the scene's physical units, probes
+as the probe reports them, frequencies in Hz), so a published ratio such as ``p / p_cl`` is
+turned into the scene's pressure with the scene's own material and geometry. :func:`measured`
+reads the quantity an entry names from a finished run (``summary.json``, ``path.csv``) and
+:func:`check` compares the two. A user's scene may give a plain number with its source.
+
+Transcription. Every published number below was copied by hand from the source named with
+it, digits as printed (no rounding added); where a table was read from a secondary source
+the entry says which. The tolerances are the scenes' business (each entry states why its
+tolerance is what it is); the numbers here carry only their printed digits.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+# -- sources --------------------------------------------------------------------------------
+
+PAPER = ("the paper in ../shared/seed/ (finite-deformation Kirchhoff-Love shells), "
+         "section 10")
+SZE = ("K. Y. Sze, X. H. Liu, S. H. Lo, Popular benchmark problems for geometric nonlinear "
+       "analysis of shells, Finite Elem. Anal. Des. 40 (2004) 1551-1569")
+BELYTSCHKO = ("T. Belytschko et al., Stress projection for membrane and shear locking in "
+              "shell finite elements, Comput. Methods Appl. Mech. Eng. 51 (1985) 221-258; "
+              "R. H. MacNeal, R. L. Harder, A proposed standard set of problems to test "
+              "finite element accuracy, Finite Elem. Anal. Des. 1 (1985) 3-20")
+HUANG = ("N. C. Huang, Unsymmetrical buckling of thin shallow spherical shells, J. Appl. "
+         "Mech. 31 (1964) 447-457 (shallow-shell theory, nu = 1/3), as tabulated in J. G. "
+         "Teng, J. M. Rotter, Comput. Struct. 32 (1989) 453-475, Table 3; read from the "
+         "AQUINAS-FE repository (Filippidis & Sadowski), src/Examples/input_Example_GNA06.csv, "
+         "which recreates that table (not seen in the original papers)")
+TENG_ROTTER_SOURCE = ("J. G. Teng, J. M. Rotter, Comput. Struct. 32 (1989) 453-475, Table 3 "
+                      "(their shell-of-revolution values; same transcription as Huang's)")
+BUDIANSKY = ("B. Budiansky (1959), axisymmetric snap pressure of clamped shallow caps, as "
+             "tabulated in J. G. Teng, J. M. Rotter, Comput. Struct. 31 (1989) 211-233, "
+             "Table 1; read from AQUINAS-FE src/Examples/input_Example_GNA05.csv")
+TIMOSHENKO_PLATES = ("S. Timoshenko, S. Woinowsky-Krieger, Theory of Plates and Shells, "
+                     "2nd ed. (1959), Art. 62: clamped circular plate, w0 = q a^4 / (64 D)")
+LEISSA = ("A. W. Leissa, Vibration of Plates, NASA SP-160 (1969), sec. 2.1.1: clamped "
+          "circular plate, J0(ka) I1(ka) + I0(ka) J1(ka) = 0 (roots by scipy.special)")
+TIMOSHENKO_GERE = ("S. Timoshenko, J. Gere, Theory of Elastic Stability, 2nd ed. (1961), "
+                   "sec. 2.7: the elastica of a cantilever, P_cr = pi^2 EI / (4 L^2)")
+CYLINDER = ("classical axisymmetric buckling of a long cylinder under axial compression, "
+            "N_cl = E h^2 / (R sqrt(3 (1 - nu^2))) per unit length (Timoshenko & Gere "
+            "1961, sec. 11.4; the paper's section 10.10)")
+PURE_BENDING = ("pure bending of an inextensible strip: curvature M / (E h^3 / 12); "
+                "M = 2 pi E h^3 / (12 L) rolls it into a closed circle (tip at the root)")
+
+# -- published tables (as printed) ----------------------------------------------------------
+
+#: the paper's Table 2: clamped plate a/h = 100, centre deflection w0/h at pressure p [Pa]
+PAPER_TABLE2 = {5.0: 0.0012, 140.0: 0.0341, 500.0: 0.1209, 2619.1: 0.5477, 7909.5: 1.1240,
+                19867.9: 1.7428, 60000.0: 2.6949}
+#: the paper's Table 4: clamped caps, upper and lower limit pressure / p_cl (lambda = 3: none)
+PAPER_TABLE4_LIMITS = {4: (0.5648, 0.4247), 5: (0.6168, 0.2846)}
+#: the paper's Table 4 / section 10.8: zero-load fundamental frequency [Hz]
+PAPER_TABLE4_FREQUENCY = {3: 1462.9, 4: 1237.5, 5: 1139.4}
+#: lambda -> (first bifurcation p/p_cl, wave number n)
+HUANG_1964 = {6: (0.775, 2), 7: (0.760, 3), 8: (0.766, 4), 9: (0.777, 4), 10: (0.776, 5),
+              12: (0.780, 7), 14: (0.782, 9), 16: (0.790, 11)}
+TENG_ROTTER_1989 = {6: (0.777, 2), 7: (0.763, 3), 8: (0.769, 4), 9: (0.778, 4),
+                    10: (0.778, 5), 12: (0.782, 7), 14: (0.787, 9), 16: (0.792, 11)}
+#: lambda -> axisymmetric snap pressure p_s / p_cl
+BUDIANSKY_1959 = {6: 0.995, 7: 1.068, 8: 1.130}
+#: clamped-plate roots k a quoted by Leissa (1969), for checking the computed ones
+LEISSA_ROOTS = (3.1962, 6.3064, 9.4395)
+#: Sze et al. (2004), in their normalisation (load / 3000 N for the roofs)
+SZE_2004 = {
+    "cantilever_shear.ux_tip": 3.286, "cantilever_shear.uz_tip": 6.698,  # at P = 4
+    "hinged_roof_12.7.first_limit": 0.7421, "hinged_roof_6.35.first_limit": 0.1953,
+    "hinged_roof_6.35.lowest_limit": -0.129,
+    "slit_annular.uz_A": 13.891, "slit_annular.uz_B": 17.528,  # at line load 0.8
+}
+#: the linear obstacle course (Belytschko et al. 1985; MacNeal & Harder 1985)
+OBSTACLE_COURSE = {"scordelis_lo": 0.3006, "pinched_cylinder": 1.82488e-5,
+                   "hemisphere_hole": 0.0935}
+ROOF_LOAD_UNIT = 3000.0  # N: Sze et al.'s normalisation of the roofs' central force
+
+
+# -- closed forms ---------------------------------------------------------------------------
+
+def classical_pressure(scene) -> float:
+    """``p_cl = 2 E / sqrt(3 (1 - nu^2)) (h / R)^2`` (Zoelly): complete-sphere buckling."""
+    m, R = scene.material, scene.geometry["R"]
+    return 2 * m["E"] / math.sqrt(3 * (1 - m["nu"] ** 2)) * (m["thickness"] / R) ** 2
+
+
+def bending_stiffness(scene) -> float:
+    """``D = E h^3 / (12 (1 - nu^2))``."""
+    m = scene.material
+    return m["E"] * m["thickness"] ** 3 / (12 * (1 - m["nu"] ** 2))
+
+
+def clamped_plate_roots(count: int = 3) -> np.ndarray:
+    """First ``count`` roots ``k a`` of ``J0 I1 + I0 J1 = 0`` (axisymmetric free vibration
+    of a clamped circular plate): sign changes on a fine grid, then Brent's method."""
+    from scipy import optimize, special
+
+    def f(x):
+        return special.j0(x) * special.i1(x) + special.i0(x) * special.j1(x)
+
+    grid = np.linspace(0.5, 4.0 * count + 4.0, 4000)
+    values = f(grid)
+    brackets = np.flatnonzero(np.sign(values[1:]) != np.sign(values[:-1]))[:count]
+    return np.array([optimize.brentq(f, grid[i], grid[i + 1], xtol=1e-14) for i in brackets])
+
+
+def clamped_plate_harmonic_root(n: int, index: int = 1) -> float:
+    """``index``-th root of ``J_n(x) I_n'(x) - I_n(x) J_n'(x) = 0`` (clamped plate, n nodal
+    diameters; Leissa 1969, eq. 2.8)."""
+    from scipy import optimize, special
+
+    def f(x):
+        return special.jv(n, x) * special.ivp(n, x) - special.iv(n, x) * special.jvp(n, x)
+
+    grid = np.linspace(0.5, 6.0 * index + n + 6.0, 4000)
+    values = f(grid)
+    i = np.flatnonzero(np.sign(values[1:]) != np.sign(values[:-1]))[index - 1]
+    return float(optimize.brentq(f, grid[i], grid[i + 1], xtol=1e-14))
+
+
+def plate_frequency(scene, root: float) -> float:
+    """``f = (k a)^2 / (2 pi a^2) sqrt(D / (rho h))`` [Hz]."""
+    a, m = scene.geometry["radius"], scene.material
+    return root**2 / (2 * math.pi * a**2) * math.sqrt(bending_stiffness(scene)
+                                                     / (m["rho"] * m["thickness"]))
+
+
+def elastica(k: float) -> tuple[float, float, float]:
+    """The cantilever elastica with ``k = sin(alpha / 2)`` (alpha the tip rotation):
+    ``(P / P_cr, tip deflection / L, tip shortening / L) = ((2K/pi)^2, 2k/K, 2(1 - E/K))``
+    with the complete elliptic integrals ``K(k), E(k)`` (scipy's parameter ``m = k^2``)."""
+    from scipy import special
+
+    K, E = special.ellipk(k * k), special.ellipe(k * k)
+    return (2 * K / math.pi) ** 2, 2 * k / K, 2 * (1 - E / K)
+
+
+def elastica_modulus(deflection: float) -> float:
+    """``k`` whose elastica has the tip deflection ``deflection`` (over L), ``< 0.8 L``."""
+    from scipy import optimize
+
+    return float(optimize.brentq(lambda k: elastica(k)[1] - deflection, 1e-12, 0.9))
+
+
+def euler_cantilever_load(scene) -> float:
+    """``P_cr = pi^2 E I / (4 L^2)`` over the strip's width ``b`` (``I = b h^3 / 12``)."""
+    g, m = scene.geometry, scene.material
+    return math.pi**2 * m["E"] * g["width"] * m["thickness"] ** 3 / 12 / (4 * g["L"] ** 2)
+
+
+def cylinder_buckling_load(scene) -> float:
+    """``N_cl = E h^2 / (R sqrt(3 (1 - nu^2)))`` per unit length."""
+    m = scene.material
+    return m["E"] * m["thickness"] ** 2 / (scene.geometry["R"] * math.sqrt(3 * (1 - m["nu"]**2)))
+
+
+# -- the registry ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Reference:
+    """One independent value: how to evaluate it for a scene, and where it comes from."""
+
+    compute: Callable[[Any], float]
+    source: str
+
+
+def _build() -> dict[str, Reference]:
+    refs: dict[str, Reference] = {}
+    for p, ratio in PAPER_TABLE2.items():
+        refs[f"paper.table2.p{p:g}"] = Reference(
+            lambda s, r=ratio: r * s.material["thickness"], PAPER + ", Table 2 (w0/h)")
+    refs["plate.linear_centre_deflection"] = Reference(
+        lambda s: s.solver["load_steps"][0] * s.geometry["radius"] ** 4
+        / (64 * bending_stiffness(s)), TIMOSHENKO_PLATES + " (at the first load step)")
+    for k in (1, 2, 3):
+        refs[f"plate.frequency{k}"] = Reference(
+            lambda s, k=k: plate_frequency(s, clamped_plate_roots(k)[k - 1]), LEISSA)
+    for lam, (upper, lower) in PAPER_TABLE4_LIMITS.items():
+        for name, ratio in (("upper_limit", upper), ("lower_limit", lower)):
+            refs[f"paper.table4.lambda{lam}.{name}"] = Reference(
+                lambda s, r=ratio: r * classical_pressure(s), PAPER + ", Table 4 (p / p_cl)")
+    refs["paper.table4.lambda3.limit_count"] = Reference(
+        lambda s: 0.0, PAPER + ", Table 4 (lambda = 3: no limit point)")
+    for lam, f in PAPER_TABLE4_FREQUENCY.items():
+        refs[f"paper.table4.lambda{lam}.frequency"] = Reference(
+            lambda s, f=f: f, PAPER + ", Table 4 and section 10.8 (Hz)")
+    for lam, (ratio, n) in HUANG_1964.items():
+        refs[f"huang1964.lambda{lam}.load"] = Reference(
+            lambda s, r=ratio: r * classical_pressure(s), HUANG + " (p / p_cl)")
+        refs[f"huang1964.lambda{lam}.n"] = Reference(lambda s, n=n: float(n), HUANG)
+    for lam, ratio in BUDIANSKY_1959.items():
+        refs[f"budiansky1959.lambda{lam}.snap"] = Reference(
+            lambda s, r=ratio: r * classical_pressure(s), BUDIANSKY + " (p_s / p_cl)")
+    for key, value in SZE_2004.items():
+        unit = ROOF_LOAD_UNIT if key.startswith("hinged_roof") else 1.0
+        refs[f"sze2004.{key}"] = Reference(lambda s, v=value * unit: v, SZE)
+    for key, value in OBSTACLE_COURSE.items():
+        refs[f"obstacle.{key}"] = Reference(lambda s, v=value: v, BELYTSCHKO)
+    refs["cylinder.classical_load"] = Reference(cylinder_buckling_load, CYLINDER)
+    refs["elastica.critical_load"] = Reference(euler_cantilever_load, TIMOSHENKO_GERE)
+    refs["rollup.tip_ux"] = Reference(lambda s: -s.geometry["L"], PURE_BENDING)
+    refs["rollup.tip_uz"] = Reference(lambda s: 0.0, PURE_BENDING)
+    return refs
+
+
+#: every named reference value, by the key a scene's ``[reference]`` entry gives
+REFERENCES: dict[str, Reference] = _build()
+
+#: what an entry can read from a run: read -> (needs a probe, analyses it exists for)
+READS: dict[str, tuple[bool, tuple[str, ...]]] = {
+    "probe": (True, ("static", "path", "buckling")),
+    "load": (False, ("static", "path")),
+    "limit_load": (False, ("path",)),
+    "limit_probe": (True, ("path",)),
+    "limit_count": (False, ("path",)),
+    "bifurcation_load": (False, ("path",)),
+    "bifurcation_n": (False, ("path",)),
+    "frequency": (False, ("modal", "path", "static")),
+    "buckling_load": (False, ("buckling",)),
+}
+
+
+def expected(entry: dict, scene) -> float:
+    """The reference value of a validated ``[reference]`` entry, for ``scene``."""
+    value = entry["value"]
+    return float(REFERENCES[value].compute(scene)) if isinstance(value, str) else float(value)
+
+
+def source(entry: dict) -> str:
+    """The entry's source: its own, or the named reference's."""
+    value = entry["value"]
+    return entry["source"] or (REFERENCES[value].source if isinstance(value, str) else "")
+
+
+def measured(entry: dict, summary: dict, rows: list[dict[str, float]]) -> float:
+    """The quantity ``entry["read"]`` names, from a run's ``summary.json`` and ``path.csv``
+    rows (k = ``entry["index"]``, counted from 1; frequencies are those of the first
+    recorded state, the reference state of a path)."""
+    read, k, probe = entry["read"], entry["index"], entry["probe"]
+    limits = [p for p in summary.get("limit_points", []) if p["kind"] == "limit"]
+    bifurcations = summary.get("bifurcations", [])
+
+    def kth(items: list, what: str):
+        if len(items) < k:
+            raise LookupError(f"the run has {len(items)} {what}, the reference needs the {k}-th")
+        return items[k - 1]
+
+    if read == "probe":
+        if entry["at_load"] is None:
+            return float(summary["probes"][probe])
+        at = entry["at_load"]
+        row = next((r for r in rows if math.isclose(r["load"], at, rel_tol=1e-9)), None)
+        if row is None:
+            raise LookupError(f"no recorded state at load {at:g}")
+        return float(row[probe])
+    if read == "load":
+        return float(summary["load"])
+    if read == "limit_load":
+        return float(kth(limits, "limit points")["load"])
+    if read == "limit_probe":
+        return float(kth(limits, "limit points")["probes"][probe])
+    if read == "limit_count":
+        return float(len(limits))
+    if read == "bifurcation_load":
+        return float(kth(bifurcations, "bifurcations")["load"])
+    if read == "bifurcation_n":
+        return float(kth(bifurcations, "bifurcations")["n"])
+    if read == "frequency":
+        if summary["analysis"] == "modal":
+            return float(kth(summary["frequencies_hz"], "frequencies"))
+        return float(rows[0][f"f{k}_hz"])
+    if read == "buckling_load":
+        return float(kth(summary["buckling_factors"], "buckling loads"))
+    raise ValueError(f"unknown read {read!r}")
+
+
+def check(entry: dict, scene, summary: dict, rows: list[dict[str, float]]) -> str | None:
+    """None when the run meets the entry (``|measured - expected| <= atol + rtol |expected|``),
+    else one line saying what was read, what was expected and from where."""
+    target = expected(entry, scene)
+    try:
+        value = measured(entry, summary, rows)
+    except LookupError as error:
+        return f"{entry['read']}: {error}"
+    if abs(value - target) <= entry["atol"] + entry["rtol"] * abs(target):
+        return None
+    deviation = f"{value / target - 1:+.3e} relative" if target else f"{value - target:+.3e}"
+    return (f"{entry['read']} = {value:.8g}, reference {target:.8g} ({deviation}; allowed "
+            f"rtol {entry['rtol']:g}, atol {entry['atol']:g}) [{source(entry)}]")

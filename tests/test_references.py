@@ -1,0 +1,119 @@
+"""Every shipped scene against its own ``[reference]`` table (issue 17).
+
+Each scene of ``scenes/`` is run once, as shipped, through the CLI; every entry of its
+``[reference]`` table (a result it reads, a value named in :mod:`fenics_kl.references`, a
+tolerance with its reason) is one test case. An entry marked ``open`` records a known,
+unresolved disagreement: it is a strict xfail, so the day it agrees the test fails and asks
+for the mark to go. Scenes taking more than about a minute are marked ``slow``.
+"""
+
+from __future__ import annotations
+
+import pytest
+from conftest import SCENES
+
+from fenics_kl import references
+from fenics_kl.scene import SceneError, load_scene, parse_scene
+
+SHIPPED = sorted(p.stem for p in SCENES.glob("*.toml"))
+#: scenes whose run takes more than about a minute on the 2-core machine (measured, issue 17)
+SLOW = {"cap-3d-lambda6", "cap-3d-lambda8", "elastica-branch", "hinged-roof-12.7",
+        "hinged-roof-6.35", "slit-annular"}
+
+
+def cases():
+    for name in SHIPPED:
+        scene = load_scene(SCENES / f"{name}.toml")
+        for key, entry in scene.references.items():
+            marks = [pytest.mark.slow] if name in SLOW else []
+            if entry["open"]:
+                marks.append(pytest.mark.xfail(reason=entry["open"], strict=True))
+            yield pytest.param(name, key, marks=marks, id=f"{name}:{key}")
+
+
+def test_every_shipped_scene_has_named_references():
+    """A reference in every shipped scene, each value named in fenics_kl.references (the
+    published tables and closed forms live there once, not as numbers in the scenes)."""
+    assert len(SHIPPED) == 31
+    for name in SHIPPED:
+        scene = load_scene(SCENES / f"{name}.toml")
+        assert scene.references, f"{name}: no [reference] table"
+        for key, entry in scene.references.items():
+            assert isinstance(entry["value"], str), f"{name}: reference.{key}: a typed number"
+            assert references.source(entry), f"{name}: reference.{key}: no source"
+
+
+@pytest.mark.parametrize("name, key", list(cases()))
+def test_scene_meets_its_reference(shipped_run, name, key):
+    scene = load_scene(SCENES / f"{name}.toml")
+    summary, rows = shipped_run(name)
+    assert summary["converged"], summary.get("error") or summary.get("status")
+    problem = references.check(scene.references[key], scene, summary, rows)
+    assert problem is None, f"{name}: reference.{key}: {problem}"
+
+
+SUMMARY = {"analysis": "path", "load": 2.0, "probes": {"w": 1.0},
+           "limit_points": [{"kind": "limit", "load": 10.0, "probes": {"w": 0.5}},
+                            {"kind": "bifurcation", "load": 11.0, "probes": {"w": 0.6}}],
+           "bifurcations": [{"load": 11.0, "n": 3}]}
+ROWS = [{"step": 0, "load": 0.0, "w": 0.0, "f1_hz": 100.0}, {"step": 1, "load": 2.0, "w": 1.0,
+                                                             "f1_hz": 90.0}]
+
+
+@pytest.mark.parametrize("entry, value", [
+    ({"read": "probe", "probe": "w"}, 1.0),
+    ({"read": "probe", "probe": "w", "at_load": 0.0}, 0.0),
+    ({"read": "load"}, 2.0),
+    ({"read": "limit_load"}, 10.0),
+    ({"read": "limit_probe", "probe": "w"}, 0.5),
+    ({"read": "limit_count"}, 1.0),
+    ({"read": "bifurcation_load"}, 11.0),
+    ({"read": "bifurcation_n"}, 3.0),
+    ({"read": "frequency"}, 100.0),
+])
+def test_check_reads_the_named_result_and_fails_off_tolerance(entry, value):
+    """Each read picks the intended number; 1e-3 off with rtol 1e-4 fails, within passes."""
+    full = {"index": 1, "probe": None, "at_load": None, "atol": 0.0, "source": "test", **entry}
+    for target, ok in ((value, True), (value * (1 + 1e-3) + 1e-3, False)):
+        result = references.check({**full, "value": target, "rtol": 1e-4}, None, SUMMARY, ROWS)
+        assert (result is None) == ok, result
+
+
+def test_missing_result_is_a_failure_not_an_error():
+    entry = {"read": "limit_load", "index": 3, "probe": None, "at_load": None, "value": 1.0,
+             "rtol": 0.1, "atol": 0.0, "source": "test"}
+    assert "the 3-th" in references.check(entry, None, SUMMARY, ROWS)
+
+
+BASE = {
+    "scene": {"name": "s", "model": "axisymmetric", "analysis": "path"},
+    "geometry": {"kind": "spherical_cap", "R": 1.0, "a": 0.0983},
+    "material": {"E": 70e9, "nu": 0.3, "thickness": 0.002},
+    "loads": {"pressure": {"magnitude": 338.9e3}},
+    "probes": {"w": {"point": [0.0, 0.0], "component": "uz"}},
+}
+GOOD = {"read": "limit_load", "value": "paper.table4.lambda4.upper_limit", "rtol": 5e-3}
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"reade": "x"}, r"reference\.upper\.reade: unknown key; allowed keys are at_load, atol"),
+    ({"read": "limit"}, r"reference\.upper\.read: 'limit' is not allowed; expected one of"),
+    ({"value": "paper.table4.lambda9"}, r"reference\.upper\.value: .* one of paper\.table2"),
+    ({"value": 1.0}, r"reference\.upper\.source: required with a numeric value"),
+    ({"rtol": -1.0}, r"reference\.upper\.rtol: -1\.0 is out of range"),
+    ({"read": "probe"}, r"reference\.upper\.probe: read 'probe' needs one of the probes \(w\)"),
+    ({"read": "buckling_load"}, r"reference\.upper\.read: 'buckling_load' is not a result of a"),
+    ({"read": "frequency"}, r"reference\.upper\.index: frequency 1 is not computed"),
+    ({"at_load": 1.0}, r"reference\.upper\.at_load: only with read 'probe'"),
+])
+def test_bad_reference_is_one_line(change, key):
+    data = {**BASE, "reference": {"upper": {**GOOD, **change}}}
+    with pytest.raises(SceneError, match=key) as error:
+        parse_scene(data, "bad.toml")
+    assert str(error.value).startswith("bad.toml: ") and "\n" not in str(error.value)
+
+
+def test_reference_is_optional_for_a_users_scene():
+    assert parse_scene(BASE, "mine.toml").references == {}
+    scene = parse_scene({**BASE, "reference": {"upper": GOOD}}, "mine.toml")
+    assert scene.references["upper"]["index"] == 1
