@@ -27,10 +27,6 @@ from fenics_kl.solvers import newton
 log = logging.getLogger("fenics_kl")
 
 
-class AnalysisError(RuntimeError):
-    """A solve that cannot go on (the message says why; completed results are kept)."""
-
-
 class Run:
     """A scene being computed: model, compiled problem, outputs."""
 
@@ -201,8 +197,8 @@ class Run:
 
     def newton(self, x, load: float) -> newton.NewtonResult:
         s = self.scene.solver
-        return newton.solve(self.problem, x, load, rtol=s["rtol"], max_it=s["max_iterations"],
-                            linear=s["linear"])
+        return newton.solve(self.problem, x, load, atol=s["atol"], rtol=s["rtol"],
+                            max_it=s["max_iterations"], linear=s["linear"])
 
 
 def run_static(run: Run) -> bool:

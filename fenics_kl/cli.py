@@ -63,7 +63,6 @@ def _configure_logging(out: Path, quiet: bool, verbose: bool, rank: int,
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from fenics_kl.analyses import AnalysisError
     from fenics_kl.output.state import ResumeError
 
     try:
@@ -87,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("fenics-kl: interrupted; completed steps are in the output folder", file=sys.stderr)
         return 130
-    except (AnalysisError, ResumeError) as error:
+    except ResumeError as error:
         print(f"fenics-kl: {error}", file=sys.stderr)
         return 1
     if not summary["converged"]:

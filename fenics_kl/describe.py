@@ -17,7 +17,8 @@ def describe(scene: Scene) -> str:
         forms.insert(2, "load derivative dR/dload")
     if needs_mass(scene):
         forms.append("mass matrix")
-    solvers = ["PETSc SNES Newton, MUMPS LU"]
+    linear = "MUMPS LDL^T" if scene.solver["linear"] == "direct" else "GMRES, block Jacobi ICC(2)"
+    solvers = [f"PETSc SNES Newton, {linear}"]
     if scene.analysis == "path":
         solvers.append("arclength continuation (augmented SNES)")
         if scene.stability["inertia"]:

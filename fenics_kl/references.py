@@ -77,9 +77,11 @@ LEISSA_ROOTS = (3.1962, 6.3064, 9.4395)
 #: Sze et al. (2004), in their normalisation (load / 3000 N for the roofs)
 SZE_2004 = {
     "cantilever_shear.ux_tip": 3.286, "cantilever_shear.uz_tip": 6.698,  # at P = 4
+    "cantilever_shear.load": 4.0,
     "hinged_roof_12.7.first_limit": 0.7421, "hinged_roof_6.35.first_limit": 0.1953,
     "hinged_roof_6.35.lowest_limit": -0.129,
     "slit_annular.uz_A": 13.891, "slit_annular.uz_B": 17.528,  # at line load 0.8
+    "slit_annular.load": 0.8,
 }
 #: the linear obstacle course (Belytschko et al. 1985; MacNeal & Harder 1985)
 OBSTACLE_COURSE = {"scordelis_lo": 0.3006, "pinched_cylinder": 1.82488e-5,

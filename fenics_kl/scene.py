@@ -106,7 +106,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "solver": {
         "penalty": Key(Real, 8.0, above=0, help="interior-penalty constant alpha"),
         "rtol": Key(Real, 1e-10, above=0),
-        "atol": Key(Real, 1e-12, minimum=0),
+        "atol": Key(Real, None, minimum=0, help="absolute residual tolerance of static Newton "
+                    "solves (default 1e-10 times the load's force scale |load dR/dload|)"),
         "max_iterations": Key(int, 30, minimum=1),
         "load_steps": Key(list, None, help="loads (physical units) of a static analysis"),
         "linear": Key(str, "direct", choices=("direct", "iterative"),

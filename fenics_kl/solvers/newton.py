@@ -132,7 +132,6 @@ def solve(
     max_it: int = 30,
     raise_on_nonfinite: bool = False,
     monitor: Callable[[int, float, float], None] | None = None,
-    floor_rtol: float = 1e-6,
     linear: str = "direct",
 ) -> NewtonResult:
     """Solve ``R(x, load) = 0`` for ``x`` in place (the initial guess on entry).
@@ -144,12 +143,12 @@ def solve(
     solve, ``"direct"`` (MUMPS LDL^T, :data:`SYMMETRIC_DIRECT`) or ``"iterative"``
     (:data:`ITERATIVE`).
 
-    Thin shells have a residual round-off floor (about machine epsilon times the condition
-    number times the force scale; the Green–Lagrange strain ``(a - A)/2`` alone carries an
-    absolute error of machine epsilon, a stress error of ``E h eps``) that can lie above
-    ``rtol``. An iteration that no longer halves the residual, once the residual is below
-    ``floor_rtol`` of the initial one or the Newton step below ``1e-8`` of the solution, has
-    reached that floor: the solve counts as converged (``residual at its round-off floor``).
+    Converged means ``|R| <= atol``, ``|R| <= rtol |R_0|`` or a Newton step below ``stol`` of
+    the solution; nothing else. Thin shells have a residual round-off floor (about machine
+    epsilon times the condition number times the force scale) that can lie above ``rtol``:
+    the force-scale ``atol`` is the test meant for it. An iteration that no longer halves a
+    residual already below ``1e-6`` of the first, yet above those tolerances, has stagnated
+    there: the solve fails at once with a reason saying so (it used to count as converged).
     """
     start = time.perf_counter()
     comm = problem.comm
@@ -197,10 +196,9 @@ def solve(
             return reasons.CONVERGED_FNORM_RELATIVE
         if k > 0 and step_norm <= stol * xnorm:
             return reasons.CONVERGED_SNORM_RELATIVE
-        small = fnorm <= floor_rtol * history[0] or step_norm <= 1e-8 * xnorm
-        if k > 1 and small and fnorm > 0.5 * history[-2]:
-            state["floor"] = True
-            return reasons.CONVERGED_ITS
+        if k > 1 and fnorm <= 1e-6 * history[0] and fnorm > 0.5 * history[-2]:
+            state["stagnated"] = fnorm / history[0]
+            return reasons.DIVERGED_MAX_IT
         if k >= max_it:
             return reasons.DIVERGED_MAX_IT
         return reasons.ITERATING
@@ -215,8 +213,8 @@ def solve(
         snes.solve(None, x)
     result.iterations = snes.getIterationNumber()
     result.converged = snes.getConvergedReason() > 0 and state["nonfinite"] is None
-    result.reason = ("residual at its round-off floor" if state.get("floor")
-                     else reason_name(snes, state["nonfinite"]))
+    result.reason = (f"stagnated at relative residual {state['stagnated']:.1e} (rtol {rtol:g})"
+                     if "stagnated" in state else reason_name(snes, state["nonfinite"]))
     result.wall_time = time.perf_counter() - start
     snes.destroy()
     A.destroy()
