@@ -9,7 +9,7 @@ elastica of the cantilever (Timoshenko & Gere, Theory of Elastic Stability, 2nd 
     P / P_cr = (2 K(k) / pi)^2,   tip deflection / L = 2 k / K(k),
     tip shortening / L = 2 (1 - E(k) / K(k)),
 
-K, E the complete elliptic integrals, evaluated here by Gauss-Legendre quadrature. The
+K, E the complete elliptic integrals (scipy.special, in fenics_kl.references.elastica). The
 strip is inextensible in the elastica and nearly so here (axial strain ~ P / E h = 2e-5).
 """
 
@@ -17,38 +17,23 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
+
+from fenics_kl.references import elastica, elastica_modulus
 
 L, WIDTH, THICKNESS, YOUNG = 10.0, 1.0, 0.1, 1.2e6
 P_CR = math.pi**2 * YOUNG * THICKNESS**3 / 12 / (4 * L**2)  # per unit width
 
 
-def elliptic(k: float) -> tuple[float, float]:
-    """K(k), E(k) by 64-point Gauss-Legendre quadrature over [0, pi/2]."""
-    x, w = np.polynomial.legendre.leggauss(64)
-    phi = (x + 1) * math.pi / 4
-    root = np.sqrt(1 - (k * np.sin(phi)) ** 2)
-    return float(np.sum(w / root) * math.pi / 4), float(np.sum(w * root) * math.pi / 4)
-
-
-def modulus_from_deflection(ratio: float) -> float:
-    """k with 2 k / K(k) = ratio (bisection; monotone for the deflections reached here)."""
-    lo, hi = 1e-9, 0.85
-    for _ in range(80):
-        k = 0.5 * (lo + hi)
-        lo, hi = (k, hi) if 2 * k / elliptic(k)[0] < ratio else (lo, k)
-    return 0.5 * (lo + hi)
-
-
 @pytest.mark.slow
-def test_elastica_by_branch_switching(run_scene):
-    summary, rows = run_scene("elastica-branch")
+def test_elastica_by_branch_switching(shipped_run):
+    """The critical load itself is the scene's [reference] (tests/test_references.py); here
+    the switch and the whole secondary branch against the elastica."""
+    summary, rows = shipped_run("elastica-branch")
     assert summary["status"].startswith("probe passed"), summary["status"]
     assert summary["failed_increments"] == 0
     (critical,) = summary["limit_points"]
     assert critical["kind"] == "bifurcation" and critical["work_ratio"] < 1e-8
-    assert critical["load"] == pytest.approx(P_CR * WIDTH, rel=1e-3)
     assert summary["branch_switch"]["step"] == critical["step"] + 1
     secondary = [r for r in rows if r["branch"] == 1]
     assert len(secondary) > 20
@@ -58,11 +43,10 @@ def test_elastica_by_branch_switching(run_scene):
         deflection = abs(row["uz_tip"]) / L
         if deflection < 0.05:  # near the bifurcation the mode is still small
             continue
-        k = modulus_from_deflection(deflection)
-        K, E = elliptic(k)
-        assert row["load"] / (P_CR * WIDTH) == pytest.approx((2 * K / math.pi) ** 2, rel=2e-3)
+        load_ratio, _, shortening = elastica(elastica_modulus(deflection))
+        assert row["load"] / (P_CR * WIDTH) == pytest.approx(load_ratio, rel=2e-3)
         # plus at most the axial strain P / E h of the (extensible) strip
         strain = row["load"] / (YOUNG * THICKNESS)
-        assert abs(-row["ux_tip"] / L - 2 * (1 - E / K)) <= 1e-2 * 2 * (1 - E / K) + strain
+        assert abs(-row["ux_tip"] / L - shortening) <= 1e-2 * shortening + strain
         checked += 1
     assert checked > 10 and max(abs(r["uz_tip"]) for r in secondary) > 0.69 * L

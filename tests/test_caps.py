@@ -13,9 +13,6 @@ import time
 
 import numpy as np
 import pytest
-
-pytest.importorskip("dolfinx")
-
 import ufl
 from dolfinx import fem
 from petsc4py import PETSc

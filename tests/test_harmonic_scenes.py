@@ -23,8 +23,6 @@ from conftest import ROOT, SCENES, fenics_kl
 
 from fenics_kl.scene import SceneError, parse_scene
 
-pytest.importorskip("dolfinx")
-
 SCENE = SCENES / "cap-harmonics-lambda6.toml"
 
 

@@ -9,9 +9,6 @@ import math
 
 import numpy as np
 import pytest
-
-pytest.importorskip("dolfinx")
-
 import scipy.linalg
 import ufl
 from dolfinx import fem
@@ -19,6 +16,7 @@ from dolfinx import fem
 from fenics_kl.models.axisymmetric import INNER, OUTER
 from fenics_kl.models.build import build_model
 from fenics_kl.models.problem import ShellProblem
+from fenics_kl.references import HUANG_1964, clamped_plate_harmonic_root
 from fenics_kl.scene import parse_scene
 from fenics_kl.solvers import harmonics, newton
 
@@ -114,43 +112,11 @@ def _axisymmetric_mass(model):
 # -- 2. clamped circular plate, n = 1, 2: exact Bessel roots -----------------------------------
 
 
-def _bessel(n, x, modified):
-    if n < 0:
-        return _bessel(-n, x, modified) * (1 if modified else (-1) ** n)
-    total, k = 0.0, 0
-    while True:
-        term = (x / 2) ** (2 * k + n) / (math.factorial(k) * math.factorial(k + n))
-        total += term if modified or k % 2 == 0 else -term
-        if k > 10 and abs(term) < 1e-18 * max(1.0, abs(total)):
-            return total
-        k += 1
-
-
-def clamped_plate_equation(n, x):
-    """``J_n(x) I_n'(x) - I_n(x) J_n'(x)``, derivatives by the recurrences."""
-    J, In = _bessel(n, x, False), _bessel(n, x, True)
-    dJ = 0.5 * (_bessel(n - 1, x, False) - _bessel(n + 1, x, False))
-    dI = 0.5 * (_bessel(n - 1, x, True) + _bessel(n + 1, x, True))
-    return J * dI - In * dJ
-
-
-def clamped_plate_root(n, lo, hi):
-    f_lo = clamped_plate_equation(n, lo)
-    assert f_lo * clamped_plate_equation(n, hi) < 0
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        f_mid = clamped_plate_equation(n, mid)
-        if f_mid * f_lo > 0:
-            lo, f_lo = mid, f_mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
-
-
 def test_bessel_roots_match_published():
-    assert clamped_plate_root(0, 2.5, 4.0) == pytest.approx(3.1962, abs=1e-4)
-    assert clamped_plate_root(1, 4.0, 5.5) == pytest.approx(4.6109, abs=1e-4)
-    assert clamped_plate_root(2, 5.5, 6.5) == pytest.approx(5.9057, abs=1e-4)
+    """The roots computed with scipy.special (fenics_kl.references) against Leissa's."""
+    assert clamped_plate_harmonic_root(0) == pytest.approx(3.1962, abs=1e-4)
+    assert clamped_plate_harmonic_root(1) == pytest.approx(4.6109, abs=1e-4)
+    assert clamped_plate_harmonic_root(2) == pytest.approx(5.9057, abs=1e-4)
 
 
 @pytest.fixture(scope="module")
@@ -168,13 +134,13 @@ def plate():
     return harmonics.scene_harmonics(model, scene), radius, math.sqrt(D / (RHO * h))
 
 
-@pytest.mark.parametrize("n, bracket", [(1, (4.0, 5.5)), (2, (5.5, 6.5))])
-def test_clamped_plate_harmonic_frequencies(plate, n, bracket):
+@pytest.mark.parametrize("n", [1, 2])
+def test_clamped_plate_harmonic_frequencies(plate, n):
     hs, radius, c = plate
     spectrum = hs.spectrum(n, nev=1)
     assert spectrum.negative == 0
     ka = math.sqrt(math.sqrt(spectrum.lowest) * radius**2 / c)
-    assert ka == pytest.approx(clamped_plate_root(n, *bracket), rel=1e-3)
+    assert ka == pytest.approx(clamped_plate_harmonic_root(n), rel=1e-3)
 
 
 # -- 3. rigid-body modes of a free cap, n = 1 --------------------------------------------------
@@ -272,12 +238,6 @@ def trace_to_first_maximum(shallowness):
     return scan, p_cl, max(p.load for p in points)
 
 
-#: Huang (1964), J. Appl. Mech. 31, 447-457, shallow-shell theory, nu = 1/3: first
-#: bifurcation p/p_cl and wave number, as tabulated in Teng & Rotter (1989), Comput. Struct.
-#: 32, 453-475, Table 3 (read from AQUINAS-FE, src/Examples/input_Example_GNA06.csv)
-HUANG = {6.0: (0.775, 2), 8.0: (0.766, 4)}
-
-
 @pytest.mark.parametrize("shallowness", [5.0, 6.0, 8.0])
 def test_clamped_cap_first_bifurcation(shallowness):
     """Below lambda ~ 5.5 the axisymmetric snap (n = 0) comes first; above it the
@@ -298,7 +258,7 @@ def test_clamped_cap_first_bifurcation(shallowness):
     if shallowness < 5.5:  # shallow: the axisymmetric snap comes first
         assert first.n == 0
         return
-    pressure, n = HUANG[shallowness]
+    pressure, n = HUANG_1964[round(shallowness)]  # fenics_kl.references, with its source
     a_over_R = shallowness * math.sqrt(H / 1.0) / (12 * (1 - (1 / 3) ** 2)) ** 0.25
     assert first.n == n
     assert first.load / p_cl == pytest.approx(pressure, rel=a_over_R**2 + 0.0005 / pressure)

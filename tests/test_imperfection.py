@@ -62,7 +62,6 @@ def test_dimple_is_the_asked_normal_offset_of_the_sphere(amplitude, width):
 
 def test_imperfect_reference_is_stress_free():
     """The imperfect shape is the stress-free reference: zero residual at u = 0, no load."""
-    pytest.importorskip("dolfinx")
     from dolfinx.fem import petsc as fem_petsc
 
     from fenics_kl.models.build import build_model

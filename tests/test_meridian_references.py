@@ -24,8 +24,6 @@ import numpy as np
 import pytest
 from conftest import ROOT, SCENES
 
-pytest.importorskip("dolfinx")
-
 sys.path.insert(0, str(ROOT / "scripts"))
 import objectivity
 import plate_vibration_table as plate

@@ -141,7 +141,8 @@ def test_user_mesh_path_is_relative_to_the_scene(tmp_path):
 
 def test_path_defaults_are_the_continuation_defaults():
     """A scene that sets no step control gets exactly the solver's defaults."""
-    continuation = pytest.importorskip("fenics_kl.solvers.continuation")
+    from fenics_kl.solvers import continuation
+
     path = parse_scene(tomllib.loads((SCENES / "cap-lambda5.toml").read_text()))
     defaults = continuation.ContinuationSettings(load_scale=1.0)
     pairs = {"step": "ds", "min_step": "ds_min", "max_step": "ds_max",
