@@ -9,8 +9,8 @@ Plates, NASA SP-160, sec. 2.1.1)
 
     J0(x) I1(x) + I0(x) J1(x) = 0,
 
-with the Bessel functions summed from their power series and the roots bisected to round-off;
-then ``omega = x^2 / a^2 sqrt(D / (rho h))``. Published roots: 3.1962, 6.3064, 9.4395.
+with scipy.special's Bessel functions and Brent's method (``fenics_kl.references``); then
+``omega = x^2 / a^2 sqrt(D / (rho h))``. Published roots (Leissa): 3.1962, 6.3064, 9.4395.
 """
 
 from __future__ import annotations
@@ -22,56 +22,17 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+from scipy import special
+
+from fenics_kl.references import LEISSA_ROOTS, clamped_plate_roots
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "plate-vibration.toml"
-PUBLISHED_ROOTS = (3.1962, 6.3064, 9.4395)
-
-
-def bessel_series(n: int, x: float, modified: bool) -> float:
-    """``J_n(x)`` (or ``I_n(x)`` when ``modified``) from ``sum (-+1)^k (x/2)^(2k+n) / (k! (k+n)!)``.
-
-    Summed until the terms stop changing the sum (60 terms are ample for x < 20; the
-    alternating series loses about log10(e^x) digits to cancellation, ~1e-12 at x = 10).
-    """
-    half = 0.5 * x
-    term = half**n / math.factorial(n)
-    total = term
-    for k in range(1, 80):
-        term *= (1 if modified else -1) * half * half / (k * (k + n))
-        total += term
-        if abs(term) < 1e-17 * abs(total):
-            break
-    return total
 
 
 def characteristic(x: float) -> float:
     """``J0(x) I1(x) + I0(x) J1(x)``: zero at the axisymmetric clamped-plate frequencies."""
-    return (bessel_series(0, x, False) * bessel_series(1, x, True)
-            + bessel_series(0, x, True) * bessel_series(1, x, False))
-
-
-def clamped_plate_roots(count: int = 3, step: float = 0.05) -> np.ndarray:
-    """First ``count`` positive roots of :func:`characteristic` (sign scan, then bisection)."""
-    roots, a = [], step
-    fa = characteristic(a)
-    while len(roots) < count:
-        b = a + step
-        fb = characteristic(b)
-        if fa * fb < 0:
-            lo, hi, flo = a, b, fa
-            for _ in range(200):
-                mid = 0.5 * (lo + hi)
-                fm = characteristic(mid)
-                if mid in (lo, hi) or fm == 0:
-                    break
-                if flo * fm < 0:
-                    hi = mid
-                else:
-                    lo, flo = mid, fm
-            roots.append(0.5 * (lo + hi))
-        a, fa = b, fb
-    return np.array(roots)
+    return float(special.j0(x) * special.i1(x) + special.i0(x) * special.j1(x))
 
 
 def plate_data() -> dict:
@@ -110,7 +71,7 @@ def main() -> None:
     exact = exact_frequencies_hz(3)
     print("Clamped circular plate, axisymmetric modes (seed Table 3); relative error in ()")
     print("roots ka computed: " + ", ".join(f"{r:.6f}" for r in roots)
-          + "   published: " + ", ".join(f"{r:.4f}" for r in PUBLISHED_ROOTS))
+          + "   published: " + ", ".join(f"{r:.4f}" for r in LEISSA_ROOTS))
     header = f"{'elements':>8}" + "".join(f"{f'f{i + 1} [Hz]':>26}" for i in range(3))
     print(header)
     for n in args.elements:

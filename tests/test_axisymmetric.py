@@ -103,18 +103,6 @@ def test_linear_plate_centre_and_profile():
     assert np.max(np.abs(w - exact)) < 5e-3 * exact[0]
 
 
-def test_large_deflection_table_2(run_scene):
-    """Paper's Table 2 (converged geometrically exact values), each within 1%."""
-    table = {5.0: 0.0012, 140.0: 0.0341, 500.0: 0.1209, 2619.1: 0.5477, 7909.5: 1.1240,
-             19867.9: 1.7428, 60000.0: 2.6949}
-    summary, rows = run_scene("clamped-plate")
-    assert summary["converged"] and [r["load"] for r in rows] == list(table)
-    for row in rows:
-        # w0/h of the paper is rounded to 4 decimals: allow that too at the smallest load
-        expected = table[row["load"]]
-        assert row["w_center"] / H == pytest.approx(expected, rel=0.01, abs=5e-5)
-
-
 @pytest.mark.parametrize("base_radius", [0.0738, 0.0983, 0.1228])
 def test_cap_enclosed_volume_is_exact(base_radius):
     """Volume functional (eq. (62)) of the reference cap vs pi H^2 (3R - H)/3: 8 figures."""

@@ -3,9 +3,10 @@
 Every reference below is computed here from a closed form or quoted from the paper, never a
 number this code produced:
 
-* clamped-plate vibration: roots of J0 I1 + I0 J1 = 0 (bisected from the Bessel series in
-  ``scripts/plate_vibration_table.py``), checked against the published 3.1962, 6.3064, 9.4395;
-* cap frequencies at zero load: the paper's Table 4 (1462.9, 1237.5, 1139.4 Hz);
+* clamped-plate vibration: roots of J0 I1 + I0 J1 = 0 (scipy.special, in
+  ``fenics_kl/references.py``), checked against the published 3.1962, 6.3064, 9.4395;
+* cap frequencies at zero load: the scenes' ``[reference]`` (the paper's Table 4,
+  tests/test_references.py); here that the model is converged there;
 * membrane resultant: Young–Laplace ``N = -p R / 2`` (exact for a complete sphere);
   the cap's interior ratio must not depend on the load (paper 10.6 (c));
 * objectivity (seed 10.1): exact measures vanish under rigid motions, Koiter's grow like
@@ -16,20 +17,18 @@ number this code produced:
 from __future__ import annotations
 
 import math
-import sys
 import time
 import tomllib
 
 import numpy as np
-import pytest
-from conftest import ROOT, SCENES
-
-sys.path.insert(0, str(ROOT / "scripts"))
 import objectivity
 import plate_vibration_table as plate
+import pytest
+from conftest import SCENES
 
 from fenics_kl.models.build import build_model
 from fenics_kl.models.problem import ShellProblem
+from fenics_kl.references import LEISSA_ROOTS, clamped_plate_roots
 from fenics_kl.scene import parse_scene
 from fenics_kl.solvers import newton
 from fenics_kl.solvers.stability import StabilityMonitor
@@ -37,8 +36,6 @@ from fenics_kl.solvers.stability import StabilityMonitor
 R, CAP_THICKNESS, YOUNG, POISSON = 1.0, 0.002, 70e9, 0.3
 P_CL = 2 * YOUNG / math.sqrt(3 * (1 - POISSON**2)) * (CAP_THICKNESS / R) ** 2
 BASE_RADIUS = {3: 0.0738, 4: 0.0983, 5: 0.1228}
-#: the paper's Table 4, zero-load fundamental frequency [Hz]
-PAPER_FREQUENCY = {3: 1462.9, 4: 1237.5, 5: 1139.4}
 
 
 def zero_load_frequencies(data: dict, count: int = 3) -> np.ndarray:
@@ -61,21 +58,10 @@ def scene_data(name: str, **changes) -> dict:
 def test_bessel_roots_match_published_values():
     """The computed roots agree with the published 4-decimal values (to their rounding), and
     are roots: the characteristic function changes sign across +-1e-9."""
-    roots = plate.clamped_plate_roots(3)
-    assert roots == pytest.approx(plate.PUBLISHED_ROOTS, abs=5e-5)
+    roots = clamped_plate_roots(3)
+    assert roots == pytest.approx(LEISSA_ROOTS, abs=5e-5)
     for x in roots:
         assert plate.characteristic(x - 1e-9) * plate.characteristic(x + 1e-9) < 0
-
-
-def test_plate_vibration_scene(run_scene):
-    """``scenes/plate-vibration.toml`` (16 elements): the three lowest frequencies within 0.1%
-    of ``(ka)^2 / a^2 sqrt(D / (rho h))`` (measured: 1.1e-7, 5.7e-6, 4.1e-5)."""
-    data = scene_data("plate-vibration")
-    assert data["mesh"]["elements"] <= 16
-    summary, _ = run_scene("plate-vibration")
-    exact = plate.exact_frequencies_hz(3)
-    assert summary["converged"]
-    assert np.array(summary["frequencies_hz"]) == pytest.approx(exact, rel=1e-3)
 
 
 def test_plate_vibration_converges_monotonically():
@@ -91,25 +77,6 @@ def test_plate_vibration_converges_monotonically():
 
 
 # -- 2. clamped spherical caps: zero-load frequencies (Table 4) -------------------------------
-
-
-@pytest.mark.parametrize("shallowness", [3, 4, 5])
-def test_cap_modal_scenes_against_table4(run_scene, shallowness):
-    """``scenes/cap-modal-lambda{3,4,5}.toml`` vs the paper: within 0.25%.
-
-    Measured 1460.44, 1235.60, 1137.97 Hz: 0.168%, 0.153%, 0.126% below the paper. The
-    tolerance: that observed offset (<= 0.17%) plus the paper's rounding of the base radius to
-    0.1 mm (using the exact lambda instead changes f by up to 0.045%), plus margin. The offset
-    is not discretisation error of this model (see the next test: converged to 1e-7 in
-    elements, degree, quadrature and penalty); rotary inertia lowers f further (1460.12,
-    1235.43, 1137.83 Hz), so it cannot explain it; the same model reproduces the exact plate
-    frequencies to 1e-7. The paper's own Table 3 attributes its errors of this size to its
-    finite-difference tangent, whose error grows with refinement.
-    """
-    summary, _ = run_scene(f"cap-modal-lambda{shallowness}")
-    assert summary["converged"]
-    f1 = summary["frequencies_hz"][0]
-    assert f1 == pytest.approx(PAPER_FREQUENCY[shallowness], rel=2.5e-3)
 
 
 @pytest.mark.parametrize("shallowness", [3, 5])

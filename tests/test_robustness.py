@@ -5,18 +5,15 @@ plate), randomly distorted surface meshes."""
 from __future__ import annotations
 
 import math
-import sys
 import tomllib
 
 import numpy as np
 import pytest
-from conftest import ROOT, SCENES
+from conftest import SCENES
+from thin_sweep import solved_probe
 
 from fenics_kl.models.problem import ShellProblem
 from fenics_kl.solvers import newton
-
-sys.path.insert(0, str(ROOT / "scripts"))
-from thin_sweep import solved_probe
 
 BASE = tomllib.loads((SCENES / "cap-lambda5.toml").read_text())
 

@@ -8,13 +8,8 @@ by brute force, and its scene and summary helpers on hand-made inputs.
 from __future__ import annotations
 
 import random
-import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
-
-from accuracy_vs_cost import (  # noqa: E402
+from accuracy_vs_cost import (
     first_limit_over_3000,
     merged,
     mumps_exponent,
