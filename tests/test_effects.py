@@ -3,6 +3,7 @@ and an effect switched off is absent from the compiled forms."""
 
 from __future__ import annotations
 
+import re
 import tomllib
 
 import numpy as np
@@ -12,7 +13,7 @@ from dolfinx import fem
 
 from fenics_kl.analyses import Run, run_static
 from fenics_kl.models.build import build_model
-from fenics_kl.scene import parse_scene
+from fenics_kl.scene import load_scene, parse_scene
 
 
 def plate(**tables):
@@ -63,5 +64,22 @@ def test_membrane_off_removes_the_membrane_energy():
 
 @pytest.mark.parametrize("scene", sorted(p.name for p in SCENES.glob("*.toml")))
 def test_describe_every_shipped_scene(scene):
+    """What describe reports is what the scene asks for: the space's size (the meridian's
+    P_p on an interval: 2 (elements p + 1) dofs; three components on a surface), the
+    linear solver, and the continuation and eigensolver exactly when the scene needs them."""
+    data = load_scene(SCENES / scene)
     text = fenics_kl("describe", str(SCENES / scene)).stdout
-    assert "dofs" in text and "terms" in text and "solvers" in text
+    lines = {line[:10].strip(): line[10:].strip() for line in text.splitlines() if line[:1] != " "}
+    dofs = int(re.search(r"(\d+) dofs", lines["space"]).group(1))
+    degree = data.mesh["degree"]
+    if data.model == "axisymmetric":
+        assert dofs == 2 * (data.mesh["elements"] * degree + 1)
+    else:
+        assert dofs > 0 and dofs % 3 == 0
+    solvers = lines["solvers"]
+    direct = data.solver["linear"] == "direct"
+    assert ("MUMPS LDL^T" in solvers.split(",")[1]) == direct
+    assert ("arclength continuation" in solvers) == (data.analysis == "path")
+    frequencies = data.analysis == "modal" or data.stability["frequencies"] > 0
+    assert ("SLEPc" in solvers) == frequencies
+    assert ("interior kink penalty" in text) == data.effects["bending"]

@@ -68,12 +68,12 @@ def test_checkpoints_at_the_start_at_critical_points_and_once_a_second():
 
     from fenics_kl import analyses
 
-    assert analyses.CHECKPOINT_SECONDS == 1.0  # the interval the steps below are timed for
+    interval = analyses.CHECKPOINT_SECONDS  # the advances below are fractions of it
     clock = [100.0]
     checkpoints = analyses.Checkpoints(MPI.COMM_WORLD, clock=lambda: clock[0])
     due = []
     for advance, critical in [(0, False), (0.3, False), (0.3, True), (0.5, False), (0.6, False),
                               (0.2, False)]:
-        clock[0] += advance
+        clock[0] += advance * interval
         due.append(checkpoints.due(critical))
     assert due == [True, False, True, False, True, False]

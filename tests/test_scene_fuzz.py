@@ -1,5 +1,8 @@
 """Property-based test over scene files: any mutation of a valid scene is either accepted or
-refused with a one-line SceneError naming the file; nothing else escapes the parser."""
+refused with a one-line SceneError naming the file; nothing else escapes the parser. An
+accepted scene is valid: every validated table is a fixed point of its own validation (each
+value of the allowed type and range, defaults filled in), and parsing it again gives the
+same probes, loads and references."""
 
 from __future__ import annotations
 
@@ -10,10 +13,19 @@ from conftest import SCENES
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fenics_kl.scene import SceneError, parse_scene
+from fenics_kl.scene import (
+    ANALYSES,
+    MODELS,
+    PROBE,
+    REFERENCE,
+    SCHEMA,
+    SceneError,
+    parse_scene,
+    validate_table,
+)
 
 BASES = [tomllib.loads((SCENES / name).read_text())
-         for name in ("clamped-plate.toml", "cap-lambda5.toml")]
+         for name in ("clamped-plate.toml", "cap-lambda5.toml", "cap-lambda4.toml")]
 
 values = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6),
@@ -47,7 +59,26 @@ def test_mutated_scenes_are_accepted_or_refused_cleanly(base, data):
         else:
             parent[where[-1]] = data.draw(values)
     try:
-        parse_scene(scene, "fuzz.toml")
+        parsed = parse_scene(scene, "fuzz.toml")
     except SceneError as error:
         message = str(error)
         assert message.startswith("fuzz.toml: ") and "\n" not in message
+        return
+    assert parsed.model in MODELS and parsed.analysis in ANALYSES
+    tables = {"mesh": parsed.mesh, "material": parsed.material, "effects": parsed.effects,
+              "solver": parsed.solver, "path": parsed.path_control,
+              "stability": parsed.stability, "output": parsed.output}
+    def fixed_point(where, table, schema):  # None: a key left unset (its default)
+        given = {key: value for key, value in table.items() if value is not None}
+        assert validate_table(where, given, schema) == table, where
+
+    for name, table in tables.items():
+        fixed_point(f"{name}.", table, SCHEMA[name])
+    for probe in parsed.probes.values():
+        fixed_point("probe.", probe, PROBE)
+        assert len(probe["point"]) in (2, 3)
+    for entry in parsed.references.values():
+        fixed_point("reference.", entry, REFERENCE)
+    again = parse_scene(copy.deepcopy(scene), "fuzz.toml")
+    assert (again.probes, again.references, again.loads) == (parsed.probes, parsed.references,
+                                                             parsed.loads)
