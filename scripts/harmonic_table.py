@@ -10,7 +10,8 @@ lambda, the first bifurcation ``p/p_cl`` and its wave number ``n`` (the lowest e
 ``p_s/p_cl`` (the located limit point, where n = 0 loses stability), the published values
 with the differences, and the wall time of each run. ``p_cl = 2E/sqrt(3(1-nu^2)) (h/R)^2``.
 
-Published values (shallow-shell theory, nu = 1/3):
+Published values (shallow-shell theory, nu = 1/3; the tables are those of
+``fenics_kl/references.py``, which the scenes' ``[reference]`` entries name):
 
 * ``HUANG``: N. C. Huang, "Unsymmetrical buckling of thin shallow spherical shells",
   J. Appl. Mech. 31 (1964) 447-457, bifurcation pressure and wave number, as tabulated in
@@ -38,16 +39,13 @@ import json
 import time
 from pathlib import Path
 
+from fenics_kl.references import BUDIANSKY_1959, HUANG_1964, TENG_ROTTER_1989
+
 ROOT = Path(__file__).resolve().parents[1]
 SHALLOWNESS = (6, 7, 8, 9, 10, 12, 14, 16)
 
-#: lambda -> (p/p_cl, n): Huang (1964) and Teng & Rotter (1989), via Teng & Rotter Table 3
-HUANG = {6: (0.775, 2), 7: (0.760, 3), 8: (0.766, 4), 9: (0.777, 4), 10: (0.776, 5),
-         12: (0.780, 7), 14: (0.782, 9), 16: (0.790, 11)}
-TENG_ROTTER = {6: (0.777, 2), 7: (0.763, 3), 8: (0.769, 4), 9: (0.778, 4), 10: (0.778, 5),
-               12: (0.782, 7), 14: (0.787, 9), 16: (0.792, 11)}
-#: lambda -> axisymmetric snap pressure p_s/p_cl, Budiansky (1959), same source
-BUDIANSKY = {6: 0.995, 7: 1.068, 8: 1.130}
+#: the published tables, held once in fenics_kl/references.py (sources and transcription there)
+HUANG, TENG_ROTTER, BUDIANSKY = HUANG_1964, TENG_ROTTER_1989, BUDIANSKY_1959
 
 
 def scene_path(shallowness: int) -> Path:
