@@ -158,7 +158,7 @@ def elastica_modulus(deflection: float) -> float:
 def euler_cantilever_load(scene) -> float:
     """``P_cr = pi^2 E I / (4 L^2)`` over the strip's width ``b`` (``I = b h^3 / 12``)."""
     g, m = scene.geometry, scene.material
-    return math.pi**2 * m["E"] * g["width"] * m["thickness"] ** 3 / 12 / (4 * g["L"] ** 2)
+    return math.pi**2 * m["E"] * g["b"] * m["thickness"] ** 3 / 12 / (4 * g["L"] ** 2)
 
 
 def cylinder_buckling_load(scene) -> float:
