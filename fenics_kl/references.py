@@ -167,6 +167,27 @@ def cylinder_buckling_load(scene) -> float:
     return m["E"] * m["thickness"] ** 2 / (scene.geometry["R"] * math.sqrt(3 * (1 - m["nu"]**2)))
 
 
+def shallow_cap_meridional_resultant(shallowness: float, nu: float, r_over_a: float) -> float:
+    """``N_r / (-p R / 2)`` at ``r`` in a clamped (immovable, ``u = w' = 0`` at ``r = a``)
+    shallow spherical cap under uniform pressure, linear shallow-shell theory (E. Reissner,
+    J. Math. Phys. 25 (1946) 80-85). With the Airy function ``F`` (``N_r = F'/r``) and
+    ``mu^4 = 12 (1 - nu^2) / (R h)^2`` (so ``mu a = lambda``), the regular solution is the
+    membrane state plus ``w = B1 ber(mu r) + B2 bei(mu r)``, ``lap F = -p R + (E h / R) w``:
+    ``N_r = -p R / 2 + (E h / (R mu r)) (B1 bei'(mu r) - B2 ber'(mu r))``; the edge gives
+    ``w'(a) = 0`` and ``u(a) = r (N_t - nu N_r) / (E h) = 0``. Neglects terms of relative
+    order ``(a/R)^2``."""
+    from scipy.special import bei, beip, ber, berp
+
+    lam = shallowness
+    matrix = np.array([[berp(lam), beip(lam)],
+                       [ber(lam) - (1 + nu) * beip(lam) / lam,
+                        bei(lam) + (1 + nu) * berp(lam) / lam]])
+    # in units p = R = 1, b = (E h / R) B: the second row is N_t - nu N_r = 0 at r = a
+    b1, b2 = np.linalg.solve(matrix, [0.0, 1 - (1 + nu) / 2])
+    x = lam * r_over_a
+    return float(-2 * (-0.5 + (b1 * beip(x) - b2 * berp(x)) / x))
+
+
 # -- the registry ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)

@@ -28,7 +28,11 @@ from conftest import SCENES
 
 from fenics_kl.models.build import build_model
 from fenics_kl.models.problem import ShellProblem
-from fenics_kl.references import LEISSA_ROOTS, clamped_plate_roots
+from fenics_kl.references import (
+    LEISSA_ROOTS,
+    clamped_plate_roots,
+    shallow_cap_meridional_resultant,
+)
 from fenics_kl.scene import parse_scene
 from fenics_kl.solvers import newton
 from fenics_kl.solvers.stability import StabilityMonitor
@@ -168,8 +172,10 @@ def test_cap_interior_resultant_ratio_is_load_independent(shallowness):
     """Clamped caps: ``N_ss / (-p R / 2)`` at mid-radius (r = a/2) is the same at p0, 4 p0 and
     16 p0 (p0 = 1e-4 p_cl = 34 Pa, so 16 p0 = 0.0016 p_cl, the linear range) to 1e-3
     relative (measured spread 3e-4 to 4e-4; it grows to 3e-3 at p0 = 1e-3 p_cl: the
-    nonlinear range). Measured ratios 0.6865 (lambda 3), 0.9265 (4), 1.0111 (5): the edge
-    restraint's offset from the membrane value, shrinking as the cap deepens."""
+    nonlinear range). The ratio itself against Reissner's linear shallow-shell solution of
+    the clamped cap (Kelvin functions, ``fenics_kl.references``: 0.6854, 0.9259, 1.0107 at
+    lambda = 3, 4, 5) within the relative order ``(a/R)^2`` (0.5 %, 1.0 %, 1.5 %) that
+    shallow-shell theory neglects (measured 0.16 %, 0.06 %, 0.04 %)."""
     from fenics_kl.output.resultants import PointEvaluator, resultants
 
     a = BASE_RADIUS[shallowness]
@@ -186,7 +192,10 @@ def test_cap_interior_resultant_ratio_is_load_independent(shallowness):
     ratios = np.array(ratios)
     print(f"lambda {shallowness}: N_ss / (-pR/2) at r = a/2: {ratios}")
     assert np.ptp(ratios) <= 1e-3 * abs(ratios[0])
-    assert 0.3 < ratios[0] < 1.5  # compressive, of the membrane order
+    m = cap_static_scene(a)["material"]
+    shallowness = a * (12 * (1 - m["nu"] ** 2)) ** 0.25 / math.sqrt(R * m["thickness"])
+    linear = shallow_cap_meridional_resultant(shallowness, m["nu"], 0.5)
+    assert ratios[0] == pytest.approx(linear, rel=(a / R) ** 2)
 
 
 # -- 4. objectivity (seed 10.1, Table 1) ---------------------------------------------------
