@@ -308,9 +308,31 @@ def measured(entry: dict, summary: dict, rows: list[dict[str, float]]) -> float:
     raise ValueError(f"unknown read {read!r}")
 
 
+def misfit(entry: dict, scene) -> str | None:
+    """Why a validated entry cannot be read from runs of ``scene`` (None if it can): the
+    quantity is no result of the scene's analysis, its probe is not defined, or the frequency
+    it reads is not computed."""
+    analyses = READS[entry["read"]][1]
+    if scene.analysis not in analyses:
+        allowed = ", ".join(r for r, (_, a) in READS.items() if scene.analysis in a)
+        return (f"read: {entry['read']!r} is not a result of a {scene.analysis} analysis; "
+                f"allowed: {allowed}")
+    if entry["probe"] is not None and entry["probe"] not in scene.probes:
+        return (f"probe: {entry['probe']!r} is not one of the probes "
+                f"({', '.join(scene.probes) or 'none defined'})")
+    frequencies = scene.stability["frequencies"]
+    if entry["read"] == "frequency" and scene.analysis != "modal" and entry["index"] > frequencies:
+        return (f"index: frequency {entry['index']} is not computed; allowed: 1 ... "
+                f"stability.frequencies = {frequencies}")
+    return None
+
+
 def check(entry: dict, scene, summary: dict, rows: list[dict[str, float]]) -> str | None:
     """None when the run meets the entry (``|measured - expected| <= atol + rtol |expected|``),
-    else one line saying what was read, what was expected and from where."""
+    else one line saying what was read, what was expected and from where (or why the entry
+    does not fit the scene)."""
+    if scene is not None and (problem := misfit(entry, scene)):
+        return problem
     target = expected(entry, scene)
     try:
         value = measured(entry, summary, rows)

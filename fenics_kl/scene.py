@@ -397,38 +397,30 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
         material=tables["material"], effects=tables["effects"], boundary=boundary, loads=loads,
         primary_load=primary, solver=solver, path_control=tables["path"],
         stability=stability, probes=probes, output=tables["output"], raw=data,
-        references=_parse_references(prefix, data.get("reference", {}), analysis, probes,
-                                     stability),
+        references=_parse_references(prefix, data.get("reference", {})),
     )
 
 
-def _parse_references(prefix: str, data: Any, analysis: str, probes: dict,
-                      stability: dict) -> dict[str, dict]:
-    """``[reference]``: name = {read, value, rtol, ...}, each checked against the scene (the
-    probe it reads exists, the quantity exists for the analysis, a named value is known)."""
+def _parse_references(prefix: str, data: Any) -> dict[str, dict]:
+    """``[reference]``: name = {read, value, rtol, ...}: keys, types, the read and the named
+    value checked here. Whether an entry fits the scene (its probe exists, the analysis
+    produces the quantity) is checked where it is used (``fenics_kl.references.misfit``):
+    a scene derived from a shipped one by changing its analysis keeps a parseable table."""
     if not isinstance(data, dict):
         raise SceneError(f"{prefix}reference: expected a table of name = {{read, value, rtol}}")
     entries = {}
     for name, table in data.items():
         where = f"{prefix}reference.{name}."
         entry = validate_table(where, table, REFERENCE)
-        needs_probe, analyses = READS[entry["read"]]
-        if analysis not in analyses:
-            raise SceneError(f"{where}read: {entry['read']!r} is not a result of a {analysis} "
-                             f"analysis; allowed: " + ", ".join(
-                                 r for r, (_, a) in READS.items() if analysis in a))
-        if needs_probe and entry["probe"] not in probes:
-            raise SceneError(f"{where}probe: read {entry['read']!r} needs one of the probes "
-                             f"({', '.join(probes) or 'none defined'}), got {entry['probe']!r}")
+        needs_probe = READS[entry["read"]][0]
+        if needs_probe and entry["probe"] is None:
+            raise SceneError(f"{where}probe: required with read {entry['read']!r} (the name "
+                             "of one of the scene's probes)")
         if not needs_probe and entry["probe"] is not None:
             raise SceneError(f"{where}probe: not used by read {entry['read']!r}; allowed: "
                              "only with read 'probe' or 'limit_probe'")
         if entry["at_load"] is not None and entry["read"] != "probe":
             raise SceneError(f"{where}at_load: only with read 'probe'")
-        if entry["read"] == "frequency" and analysis != "modal" \
-                and entry["index"] > stability["frequencies"]:
-            raise SceneError(f"{where}index: frequency {entry['index']} is not computed; "
-                             f"allowed: 1 ... stability.frequencies = {stability['frequencies']}")
         value = entry["value"]
         if isinstance(value, str) and value not in REFERENCES:
             family = value.split(".")[0]

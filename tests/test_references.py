@@ -9,6 +9,8 @@ for the mark to go. Scenes taking more than about a minute are marked ``slow``.
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from conftest import SCENES
 
@@ -101,9 +103,8 @@ GOOD = {"read": "limit_load", "value": "paper.table4.lambda4.upper_limit", "rtol
     ({"value": "paper.table4.lambda9"}, r"reference\.upper\.value: .* one of paper\.table2"),
     ({"value": 1.0}, r"reference\.upper\.source: required with a numeric value"),
     ({"rtol": -1.0}, r"reference\.upper\.rtol: -1\.0 is out of range"),
-    ({"read": "probe"}, r"reference\.upper\.probe: read 'probe' needs one of the probes \(w\)"),
-    ({"read": "buckling_load"}, r"reference\.upper\.read: 'buckling_load' is not a result of a"),
-    ({"read": "frequency"}, r"reference\.upper\.index: frequency 1 is not computed"),
+    ({"read": "probe"}, r"reference\.upper\.probe: required with read 'probe'"),
+    ({"probe": "w"}, r"reference\.upper\.probe: not used by read 'limit_load'"),
     ({"at_load": 1.0}, r"reference\.upper\.at_load: only with read 'probe'"),
 ])
 def test_bad_reference_is_one_line(change, key):
@@ -111,6 +112,25 @@ def test_bad_reference_is_one_line(change, key):
     with pytest.raises(SceneError, match=key) as error:
         parse_scene(data, "bad.toml")
     assert str(error.value).startswith("bad.toml: ") and "\n" not in str(error.value)
+
+
+@pytest.mark.parametrize("change, reason", [
+    ({"read": "probe", "probe": "v"}, r"probe: 'v' is not one of the probes \(w\)"),
+    ({"read": "buckling_load"}, r"read: 'buckling_load' is not a result of a path analysis"),
+    ({"read": "frequency"}, r"index: frequency 1 is not computed"),
+])
+def test_entry_that_does_not_fit_the_scene_fails_its_check(change, reason):
+    scene = parse_scene({**BASE, "reference": {"upper": {**GOOD, **change}}}, "mine.toml")
+    entry = scene.references["upper"]
+    assert re.match(reason, references.misfit(entry, scene))
+    assert references.check(entry, scene, SUMMARY, ROWS) == references.misfit(entry, scene)
+
+
+def test_every_shipped_reference_fits_its_scene():
+    for name in SHIPPED:
+        scene = load_scene(SCENES / f"{name}.toml")
+        for key, entry in scene.references.items():
+            assert references.misfit(entry, scene) is None, f"{name}: reference.{key}"
 
 
 def test_reference_is_optional_for_a_users_scene():

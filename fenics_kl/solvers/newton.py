@@ -128,7 +128,7 @@ def solve(
     options_prefix: str = "newton_",
     atol: float | None = None,
     rtol: float = 1e-10,
-    stol: float = 1e-12,
+    stol: float = 1e-10,
     max_it: int = 30,
     raise_on_nonfinite: bool = False,
     monitor: Callable[[int, float, float], None] | None = None,
@@ -143,12 +143,12 @@ def solve(
     solve, ``"direct"`` (MUMPS LDL^T, :data:`SYMMETRIC_DIRECT`) or ``"iterative"``
     (:data:`ITERATIVE`).
 
-    Converged means ``|R| <= atol``, ``|R| <= rtol |R_0|`` or a Newton step below ``stol`` of
-    the solution; nothing else. Thin shells have a residual round-off floor (about machine
-    epsilon times the condition number times the force scale) that can lie above ``rtol``:
-    the force-scale ``atol`` is the test meant for it. An iteration that no longer halves a
-    residual already below ``1e-6`` of the first, yet above those tolerances, has stagnated
-    there: the solve fails at once with a reason saying so (it used to count as converged).
+    Converged means ``|R| <= atol``, ``|R| <= rtol |R_0|`` or a Newton step below ``stol``
+    (1e-10) of the solution (PETSc's relative step test); nothing else. Thin shells have a
+    residual round-off floor (machine epsilon times the internal forces, which can dwarf a
+    small load) above ``rtol``: there the step test is the one that holds, a step of 1e-10 of
+    the solution being the solution to 10 digits. A Newton stagnating short of both fails
+    (``DIVERGED_MAX_IT``); a stagnating residual is no longer taken for convergence.
     """
     start = time.perf_counter()
     comm = problem.comm
@@ -196,9 +196,6 @@ def solve(
             return reasons.CONVERGED_FNORM_RELATIVE
         if k > 0 and step_norm <= stol * xnorm:
             return reasons.CONVERGED_SNORM_RELATIVE
-        if k > 1 and fnorm <= 1e-6 * history[0] and fnorm > 0.5 * history[-2]:
-            state["stagnated"] = fnorm / history[0]
-            return reasons.DIVERGED_MAX_IT
         if k >= max_it:
             return reasons.DIVERGED_MAX_IT
         return reasons.ITERATING
@@ -213,8 +210,7 @@ def solve(
         snes.solve(None, x)
     result.iterations = snes.getIterationNumber()
     result.converged = snes.getConvergedReason() > 0 and state["nonfinite"] is None
-    result.reason = (f"stagnated at relative residual {state['stagnated']:.1e} (rtol {rtol:g})"
-                     if "stagnated" in state else reason_name(snes, state["nonfinite"]))
+    result.reason = reason_name(snes, state["nonfinite"])
     result.wall_time = time.perf_counter() - start
     snes.destroy()
     A.destroy()
