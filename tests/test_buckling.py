@@ -36,13 +36,13 @@ def _problem(**boundary):
     return ShellProblem(build_model(parse_scene(data, "cylinder-buckling.toml")))
 
 
-def test_cylinder_buckling_scene_matches_classical_load(run_scene):
-    summary, rows = run_scene("cylinder-buckling")
+def test_cylinder_buckling_scene_matches_classical_load(shipped_run):
+    """The lowest load against N_cl is the scene's [reference] (tests/test_references.py,
+    the same run); here the rest of the buckling summary and the prestress."""
+    summary, rows = shipped_run("cylinder-buckling")
     assert summary["converged"] and summary["analysis"] == "buckling"
     factors = np.asarray(summary["buckling_factors"])
     assert factors.size == 3 and np.all(np.diff(factors) >= 0)
-    normalised = factors[0] / N_CLASSICAL
-    assert normalised == pytest.approx(1.0, abs=0.01)
     assert summary["buckling_multipliers"][0] * summary["reference_load"] == pytest.approx(
         factors[0], rel=1e-12)
     # the prestress (step 0 of path.csv): the Poisson expansion nu N R / (E h) away from the ends

@@ -36,13 +36,14 @@ def _toml(data: dict) -> str:
                      + "\n" for name, table in data.items())
 
 
-def test_one_large_static_step_is_cut_back_to_the_stepped_answer(tmp_path, run_scene):
+def test_one_large_static_step_is_cut_back_to_the_stepped_answer(tmp_path, run_scene,
+                                                                shipped_run):
     """60 kPa on the clamped plate in one step diverges from the flat plate; bisected
     increments reach the same state as the load-stepped run (Table 2's last row)."""
     scene = write_scene(tmp_path, "clamped-plate.toml",
                         solver={"max_iterations": 8, "load_steps": [60000.0]})
     summary, rows = run_scene(scene)
-    _, stepped = run_scene("clamped-plate")
+    _, stepped = shipped_run("clamped-plate")
     assert summary["converged"] and summary["failed_increments"] > 0
     assert rows[-1]["w_center"] == pytest.approx(stepped[-1]["w_center"], rel=1e-8)
 

@@ -9,7 +9,6 @@ non-axisymmetric bifurcation of a clamped cap with lambda >= 6 comes before that
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import signal
@@ -27,13 +26,8 @@ SCENE = SCENES / "cap-harmonics-lambda6.toml"
 
 
 @pytest.fixture(scope="module")
-def lambda6(tmp_path_factory):
-    out = tmp_path_factory.mktemp("cap-harmonics-lambda6")
-    fenics_kl("run", str(SCENE), "--out", str(out), "-q")
-    summary = json.loads((out / "summary.json").read_text())
-    with open(out / "path.csv") as f:
-        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-    return summary, rows
+def lambda6(shipped_run):
+    return shipped_run("cap-harmonics-lambda6")  # the run tests/test_references.py checks
 
 
 def test_bifurcations_are_in_the_summary_lowest_first(lambda6):

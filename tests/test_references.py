@@ -45,6 +45,14 @@ def test_every_shipped_scene_has_named_references():
             assert references.source(entry), f"{name}: reference.{key}: no source"
 
 
+def test_every_published_value_is_asserted_by_a_shipped_scene():
+    """Each value of fenics_kl.references is named by some shipped scene's [reference]: an
+    entry removed from a scene (or a scene dropped) leaves its value unused and fails here."""
+    used = {entry["value"] for name in SHIPPED
+            for entry in load_scene(SCENES / f"{name}.toml").references.values()}
+    assert sorted(set(references.REFERENCES) - used) == []
+
+
 @pytest.mark.parametrize("name, key", list(cases()))
 def test_scene_meets_its_reference(shipped_run, name, key):
     scene = load_scene(SCENES / f"{name}.toml")

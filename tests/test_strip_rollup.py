@@ -31,8 +31,8 @@ def tip(curvature: float) -> tuple[float, float]:
     return math.sin(curvature * L) / curvature - L, (1 - math.cos(curvature * L)) / curvature
 
 
-def test_strip_rolls_up_into_a_circle(run_scene):
-    summary, rows = run_scene("strip-rollup")
+def test_strip_rolls_up_into_a_circle(shipped_run):
+    summary, rows = shipped_run("strip-rollup")  # the run tests/test_references.py checks
     assert summary["converged"], summary.get("error")
     assert summary["load"] == pytest.approx(FULL)
     assert len(rows) <= 5
