@@ -12,7 +12,7 @@ from __future__ import annotations
 import re
 
 import pytest
-from conftest import SCENES
+from conftest import SCENES, fenics_kl, read_results
 
 from fenics_kl import references
 from fenics_kl.scene import SceneError, load_scene, parse_scene
@@ -21,6 +21,12 @@ SHIPPED = sorted(p.stem for p in SCENES.glob("*.toml"))
 #: scenes whose run takes more than about a minute on the 2-core machine (measured, issue 17)
 SLOW = {"cap-3d-lambda6", "cap-3d-lambda8", "elastica-branch", "hinged-roof-12.7",
         "hinged-roof-6.35", "slit-annular"}
+#: scenes checked at a cheaper mesh, where the reference's tolerance still holds there
+#: (measured, issue 17): cap-3d-lambda8 with 14 instead of 21 elements along the radius
+#: (9,099 dofs) finds n = 4 at 0.7749 p_cl, +1.2 % from Huang's 0.766 (tolerance 5.0 %), in
+#: 78 s; the shipped mesh finds n = 4 at 0.7697 p_cl (+0.5 %) in about 550 s (1,810 s on the
+#: loaded machine of that measurement), too long for CI's budget.
+CHEAPER = {"cap-3d-lambda8": ("elements = 21", "elements = 14")}
 
 
 def cases():
@@ -53,10 +59,33 @@ def test_every_published_value_is_asserted_by_a_shipped_scene():
     assert sorted(set(references.REFERENCES) - used) == []
 
 
+@pytest.fixture(scope="module")
+def cheaper_run(tmp_path_factory):
+    """``cheaper_run(name)``: the scene with the one line of :data:`CHEAPER` replaced."""
+    done = {}
+
+    def run(name: str):
+        if name not in done:
+            old, new = CHEAPER[name]
+            text = (SCENES / f"{name}.toml").read_text()
+            assert text.count(f"\n{old}\n") == 1, f"{name}: {old!r} not found once"
+            folder = tmp_path_factory.mktemp(f"{name}-cheaper")
+            path = folder / f"{name}.toml"
+            path.write_text(text.replace(f"\n{old}\n", f"\n{new}\n"))
+            fenics_kl("run", str(path), "--out", str(folder / "out"), "-q")
+            done[name] = (load_scene(path), *read_results(folder / "out"))
+        return done[name]
+
+    return run
+
+
 @pytest.mark.parametrize("name, key", list(cases()))
-def test_scene_meets_its_reference(shipped_run, name, key):
-    scene = load_scene(SCENES / f"{name}.toml")
-    summary, rows = shipped_run(name)
+def test_scene_meets_its_reference(shipped_run, cheaper_run, name, key):
+    if name in CHEAPER:
+        scene, summary, rows = cheaper_run(name)
+    else:
+        scene = load_scene(SCENES / f"{name}.toml")
+        summary, rows = shipped_run(name)
     assert summary["converged"], summary.get("error") or summary.get("status")
     problem = references.check(scene.references[key], scene, summary, rows)
     assert problem is None, f"{name}: reference.{key}: {problem}"
