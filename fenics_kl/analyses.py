@@ -275,8 +275,8 @@ class Run:
 
     def newton(self, x, load: float) -> newton.NewtonResult:
         s = self.scene.solver
-        return newton.solve(self.problem, x, load, rtol=s["rtol"], max_it=s["max_iterations"],
-                            linear=s["linear"], monitor=_newton_line)
+        return newton.solve(self.problem, x, load, atol=s["atol"], rtol=s["rtol"],
+                            max_it=s["max_iterations"], linear=s["linear"], monitor=_newton_line)
 
 
 def _newton_line(k: int, residual: float, work: float) -> None:

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fenics_kl.references import READS, REFERENCES
+
 
 class SceneError(ValueError):
     """Bad scene input: the message is one line ``FILE: KEY: what is allowed``."""
@@ -104,7 +106,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "solver": {
         "penalty": Key(Real, 8.0, above=0, help="interior-penalty constant alpha"),
         "rtol": Key(Real, 1e-10, above=0),
-        "atol": Key(Real, 1e-12, minimum=0),
+        "atol": Key(Real, None, minimum=0, help="absolute residual tolerance of static Newton "
+                    "solves (default 1e-10 times the load's force scale |load dR/dload|)"),
         "max_iterations": Key(int, 30, minimum=1),
         "load_steps": Key(list, None, help="loads (physical units) of a static analysis"),
         "linear": Key(str, "direct", choices=("direct", "iterative"),
@@ -183,6 +186,18 @@ SUPPORT = {
     "tolerance": Key(Real, None, above=0, help="largest distance to the node (default 1e-6 of "
                                                "the mesh extent)"),
 }
+REFERENCE = {
+    "read": Key(str, choices=tuple(READS), help="the result compared (see fenics_kl.references)"),
+    "value": Key((int, float, str), help="a name in fenics_kl.references, or a number"),
+    "rtol": Key(Real, minimum=0, help="relative tolerance"),
+    "atol": Key(Real, 0.0, minimum=0, help="absolute tolerance, in the result's units"),
+    "index": Key(int, 1, minimum=1, help="k-th limit point, bifurcation, frequency, ..."),
+    "probe": Key(str, None, help="probe read (probe, limit_probe)"),
+    "at_load": Key(Real, None, help="probe: at the recorded state of this load"),
+    "source": Key(str, "", help="where the value comes from (required for a number)"),
+    "note": Key(str, "", help="why the tolerance is what it is"),
+    "open": Key(str, "", help="a known, unresolved disagreement: expected to fail"),
+}
 LISTS = ("point", "line", "moment")  # load kinds that take a list of tables
 LOAD_ORDER = ("pressure", "point", "line", "self_weight", "moment")
 
@@ -211,6 +226,7 @@ class Scene:
     output: dict
     raw: dict = field(repr=False, default_factory=dict)
     supports: list = field(default_factory=list)
+    references: dict = field(default_factory=dict)
 
 
 def _check(where: str, key: str, value: Any, spec: Key) -> Any:
@@ -274,7 +290,7 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
     from fenics_kl.geometry import validate_geometry
 
     prefix = f"{path}: "
-    top = set(SCHEMA) | {"geometry", "boundary", "loads", "probes", "supports"}
+    top = set(SCHEMA) | {"geometry", "boundary", "loads", "probes", "supports", "reference"}
     unknown = sorted(set(data) - top)
     if unknown:
         allowed = ", ".join(sorted(top))
@@ -391,6 +407,7 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
         material=tables["material"], effects=tables["effects"], boundary=boundary, loads=loads,
         primary_load=primary, solver=solver, path_control=tables["path"],
         stability=stability, probes=probes, output=tables["output"], raw=data, supports=supports,
+        references=_parse_references(prefix, data.get("reference", {})),
     )
 
 
@@ -413,6 +430,39 @@ def _supports(prefix: str, entries: Any, model: str) -> list[dict]:
                              f"'uz', got {names!r}")
         checked.append(item)
     return checked
+
+
+def _parse_references(prefix: str, data: Any) -> dict[str, dict]:
+    """``[reference]``: name = {read, value, rtol, ...}: keys, types, the read and the named
+    value checked here. Whether an entry fits the scene (its probe exists, the analysis
+    produces the quantity) is checked where it is used (``fenics_kl.references.misfit``):
+    a scene derived from a shipped one by changing its analysis keeps a parseable table."""
+    if not isinstance(data, dict):
+        raise SceneError(f"{prefix}reference: expected a table of name = {{read, value, rtol}}")
+    entries = {}
+    for name, table in data.items():
+        where = f"{prefix}reference.{name}."
+        entry = validate_table(where, table, REFERENCE)
+        needs_probe = READS[entry["read"]][0]
+        if needs_probe and entry["probe"] is None:
+            raise SceneError(f"{where}probe: required with read {entry['read']!r} (the name "
+                             "of one of the scene's probes)")
+        if not needs_probe and entry["probe"] is not None:
+            raise SceneError(f"{where}probe: not used by read {entry['read']!r}; allowed: "
+                             "only with read 'probe' or 'limit_probe'")
+        if entry["at_load"] is not None and entry["read"] != "probe":
+            raise SceneError(f"{where}at_load: only with read 'probe'")
+        value = entry["value"]
+        if isinstance(value, str) and value not in REFERENCES:
+            family = value.split(".")[0]
+            known = [k for k in REFERENCES if k.split(".")[0] == family] or list(REFERENCES)
+            raise SceneError(f"{where}value: {value!r} is not a known reference; allowed: a "
+                             f"number with a source, or one of {', '.join(known)}")
+        if not isinstance(value, str) and not entry["source"]:
+            raise SceneError(f"{where}source: required with a numeric value (where it comes "
+                             "from)")
+        entries[name] = entry
+    return entries
 
 
 def _check_harmonics(where: str, model: str, analysis: str, boundary: dict, loads: dict) -> None:

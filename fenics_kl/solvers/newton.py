@@ -128,11 +128,10 @@ def solve(
     options_prefix: str = "newton_",
     atol: float | None = None,
     rtol: float = 1e-10,
-    stol: float = 1e-12,
+    stol: float = 1e-10,
     max_it: int = 30,
     raise_on_nonfinite: bool = False,
     monitor: Callable[[int, float, float], None] | None = None,
-    floor_rtol: float = 1e-6,
     linear: str = "direct",
 ) -> NewtonResult:
     """Solve ``R(x, load) = 0`` for ``x`` in place (the initial guess on entry).
@@ -144,12 +143,12 @@ def solve(
     solve, ``"direct"`` (MUMPS LDL^T, :data:`SYMMETRIC_DIRECT`) or ``"iterative"``
     (:data:`ITERATIVE`).
 
-    Thin shells have a residual round-off floor (about machine epsilon times the condition
-    number times the force scale; the Green–Lagrange strain ``(a - A)/2`` alone carries an
-    absolute error of machine epsilon, a stress error of ``E h eps``) that can lie above
-    ``rtol``. An iteration that no longer halves the residual, once the residual is below
-    ``floor_rtol`` of the initial one or the Newton step below ``1e-8`` of the solution, has
-    reached that floor: the solve counts as converged (``residual at its round-off floor``).
+    Converged means ``|R| <= atol``, ``|R| <= rtol |R_0|`` or a Newton step below ``stol``
+    (1e-10) of the solution (PETSc's relative step test); nothing else. Thin shells have a
+    residual round-off floor (machine epsilon times the internal forces, which can dwarf a
+    small load) above ``rtol``: there the step test is the one that holds, a step of 1e-10 of
+    the solution being the solution to 10 digits. A Newton stagnating short of both fails
+    (``DIVERGED_MAX_IT``); a stagnating residual is no longer taken for convergence.
 
     A problem whose ``linear`` attribute is true (a quadratic potential) converges in one
     Newton step, exact up to the linear solve: the solve stops after it (``CONVERGED_ITS``).
@@ -202,10 +201,6 @@ def solve(
             return reasons.CONVERGED_SNORM_RELATIVE
         if k == 1 and getattr(problem, "linear", False):
             return reasons.CONVERGED_ITS  # quadratic potential: the Newton step was exact
-        small = fnorm <= floor_rtol * history[0] or step_norm <= 1e-8 * xnorm
-        if k > 1 and small and fnorm > 0.5 * history[-2]:
-            state["floor"] = True
-            return reasons.CONVERGED_ITS
         if k >= max_it:
             return reasons.DIVERGED_MAX_IT
         return reasons.ITERATING
@@ -220,8 +215,7 @@ def solve(
         snes.solve(None, x)
     result.iterations = snes.getIterationNumber()
     result.converged = snes.getConvergedReason() > 0 and state["nonfinite"] is None
-    result.reason = ("residual at its round-off floor" if state.get("floor")
-                     else reason_name(snes, state["nonfinite"]))
+    result.reason = reason_name(snes, state["nonfinite"])
     result.wall_time = time.perf_counter() - start
     snes.destroy()
     A.destroy()
