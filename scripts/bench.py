@@ -2,6 +2,7 @@
 
     scripts/debian-run python3 scripts/bench.py --out DIR [--max-dofs N]
         [--only cap jit surface effects] [--merge]
+    python3 scripts/bench.py --only speed --out DIR [--skip-cap3d] [--merge] [--docs]
 
 Keys of bench.json (all measured by this script):
 
@@ -32,6 +33,24 @@ Keys of bench.json (all measured by this script):
   t_with``. And the stability
   work per path step of the cap (inertia + 3 lowest frequencies against inertia only, mass
   matrix and SLEPc left out). ``--effects-only`` measures just this key.
+* ``speed`` (issue 14; only with ``--only speed``, run on the host, not through
+  ``scripts/debian-run``: ``python3 scripts/bench.py --only speed --out DIR [--skip-cap3d]
+  [--merge] [--docs]``): the shipped benchmark scenes side by side with the peer codes, on
+  the same machine in one invocation. Each fenics-kl case of :data:`SPEED_CASES` runs in the
+  Debian toolchain (``scripts/debian-run python3 scripts/bench.py --speed-child CASE``,
+  through ``run_scene``, output files off) twice, in fresh processes: a first run that
+  compiles or loads the forms (``first``), then the timed one (``timed``); for each the
+  process wall time (``process_s``, imports included), the run's own ``wall_time_s`` and
+  ``jit_time_s`` from its summary, and ``solve_s``, their difference. The roof runs to its
+  first limit (``[path] stop_at_limit``), ``cap-3d-lambda8`` to its first bifurcation; the
+  latter's first run is a one-step path (the same forms: the ~10 minute path runs once), and
+  its reference is the meridian model's harmonic check on the same path steps
+  (``scripts/cap_3d_vs_harmonics.py``). The peers (``scripts/peers/*.py``, in the virtual
+  environment of ``scripts/peers/setup``) print one JSON record each
+  (``scripts/peers/common.py``); ``ratios`` are fenics-kl's ``solve_s`` (and ``process_s``)
+  over the peer's time of its fastest run within the tolerance (0.1 %). ``load_average``:
+  ``os.getloadavg()`` before and after. ``--docs`` rewrites the side-by-side section of
+  ``docs/performance.md`` from the result.
 """
 
 from __future__ import annotations
@@ -319,6 +338,209 @@ def effects_budget() -> dict:
     }
 
 
+# -- side by side with the peer codes (issue 14) ---------------------------------------------
+#: fenics-kl case -> the peer scripts (scripts/peers/) that solve the same problem
+SPEED_CASES = {
+    "hinged-roof": ("kratos_hinged_roof.py", "ngsolve_hinged_roof.py"),
+    "scordelis-lo": ("ngsolve_scordelis_lo.py", "kratos_scordelis_lo.py"),
+    "cap-3d-lambda8": (),
+}
+#: the issue's targets: case -> (peer, largest fenics-kl/peer time ratio) or seconds
+SPEED_TARGETS = {"hinged-roof": ("kratos", 2.0), "scordelis-lo": ("ngsolve", 2.0),
+                 "cap-3d-lambda8": (None, 60.0)}
+#: the cap's surface bifurcation load against the harmonic check (issue 14: within 1 %)
+CAP_TOLERANCE = 0.01
+#: the scene and the harmonic check of the cap case (scripts/cap_3d_vs_harmonics.py)
+CAP_SCENE, CAP_CHECK = "cap-3d-lambda8", "cap-harmonics-lambda8"
+#: keys every peer record has (scripts/peers/common.py)
+PEER_KEYS = ("peer", "version", "problem", "reference", "tolerance", "runs", "best")
+
+
+def speed_scene(case: str, first: bool = False):
+    """The scene of a speed case as shipped, output files off: the roof to its first limit
+    (``PROBLEMS["hinged-roof"].changes``), the cap to its first bifurcation; the cap's first
+    (form-loading) run stops after one step."""
+    from accuracy_vs_cost import PROBLEMS, scene_variant
+    from cap_3d_vs_harmonics import scene as cap_scene
+
+    if case == CAP_CHECK:
+        return cap_scene(CAP_CHECK, path_like=CAP_SCENE)
+    if case == CAP_SCENE:
+        scene = cap_scene(CAP_SCENE)
+        if first:
+            scene.path_control["max_steps"] = 1
+        return scene
+    problem = PROBLEMS[case]
+    return scene_variant(problem.scene, problem.changes)
+
+
+def speed_answer(case: str, summary: dict, scene) -> dict:
+    """The answer of a speed case's run, its reference and relative error (roof in N)."""
+    from accuracy_vs_cost import PROBLEMS
+    from cap_3d_vs_harmonics import first_bifurcation
+    from peers.common import reference, relative_error
+
+    if case in (CAP_SCENE, CAP_CHECK):
+        found = first_bifurcation(summary)
+        return {"quantity": "first bifurcation load / p_cl", "value": found.get("load_over_p_cl"),
+                "n": found.get("n")}
+    ref, source, quantity = reference(case)
+    value = PROBLEMS[case].value(summary, scene)
+    if case == "hinged-roof":  # the published unit is the scene's 3000 N: back to N
+        value *= ref / PROBLEMS[case].reference
+    return {"quantity": quantity, "value": value, "reference": ref, "source": source,
+            "error": relative_error(value, ref)}
+
+
+def speed_child(case: str, first: bool) -> dict:
+    """One fenics-kl run of a speed case (inside the toolchain): its summary's times and
+    counts, and the answer."""
+    from fenics_kl.analyses import run_scene
+
+    scene = speed_scene(case, first)
+    with tempfile.TemporaryDirectory() as out:
+        cpu, start = time.process_time(), time.perf_counter()
+        summary = run_scene(scene, out)
+        run_s, cpu_s = time.perf_counter() - start, time.process_time() - cpu
+    return {"dofs": summary["dofs"], "steps": summary["steps"],
+            "newton_iterations": summary["newton_iterations"], "converged": summary["converged"],
+            "wall_time_s": summary["wall_time_s"], "jit_time_s": summary["jit_time_s"],
+            "solve_s": summary["wall_time_s"] - summary["jit_time_s"], "run_s": run_s,
+            "cpu_s": cpu_s, **speed_answer(case, summary, scene)}
+
+
+def last_json_line(stdout: str, prefix: str = "") -> dict:
+    """The JSON object on the last line of ``stdout`` that starts with ``prefix``."""
+    lines = [x for x in stdout.splitlines() if x.strip() and x.startswith(prefix)]
+    if not lines:
+        raise ValueError(f"no line starting with {prefix!r} in the output")
+    return json.loads(lines[-1][len(prefix):])
+
+
+def peer_record(stdout: str) -> dict:
+    """A peer script's record (its last stdout line, ``scripts/peers/common.py``), checked."""
+    record = last_json_line(stdout)
+    missing = [k for k in PEER_KEYS if k not in record]
+    if missing:
+        raise ValueError(f"peer record without {', '.join(missing)}")
+    best = record["best"]
+    if best is not None and not (best["error"] <= record["tolerance"]):
+        raise ValueError(f"peer record: best run {best.get('label')} is not within "
+                         f"{record['tolerance']}")
+    return record
+
+
+def timed_subprocess(command: list[str]) -> tuple[float, str]:
+    """(wall time, standard output) of ``command`` run from the repository; fails loudly."""
+    start = time.perf_counter()
+    finished = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    if finished.returncode:
+        raise RuntimeError(f"{' '.join(command)} failed ({finished.returncode}):\n"
+                           + finished.stderr[-3000:])
+    return seconds, finished.stdout
+
+
+def fenics_run(case: str, first: bool = False) -> dict:
+    """A speed case in a fresh process of the Debian toolchain, with its process wall time."""
+    command = [str(ROOT / "scripts" / "debian-run"), "python3", "scripts/bench.py",
+               "--speed-child", case, *(["--first"] if first else [])]
+    process_s, stdout = timed_subprocess(command)
+    return {**last_json_line(stdout, "BENCH "), "process_s": process_s}
+
+
+def peer_run(python: str, script: str) -> dict:
+    """A peer script in the peers' environment: its record and its process wall time."""
+    process_s, stdout = timed_subprocess([python, str(ROOT / "scripts" / "peers" / script)])
+    return {**peer_record(stdout), "process_s": process_s}
+
+
+def speed_ratios(timed: dict, peers: dict[str, dict]) -> dict:
+    """fenics-kl's time over each peer's fastest run within the tolerance (None when the
+    peer has none), for the solve (``solve_s``) and for the whole process (``process_s``)."""
+    ratios = {}
+    for name, record in peers.items():
+        if record["reference"] != timed["reference"]:
+            raise ValueError(f"{name} measures against {record['reference']}, fenics-kl "
+                             f"against {timed['reference']}")
+        best = record["best"]
+        ratios[name] = {
+            "peer_run": best["label"] if best else None,
+            "peer_s": best["seconds"] if best else None,
+            "solve_ratio": timed["solve_s"] / best["seconds"] if best else None,
+            "process_ratio": timed["process_s"] / best["seconds"] if best else None,
+            "fenics_kl_within": timed["error"] <= record["tolerance"],
+        }
+    return ratios
+
+
+def speed_target(case: str, entry: dict) -> dict:
+    """Whether a case meets the issue's target (:data:`SPEED_TARGETS`)."""
+    peer, bound = SPEED_TARGETS[case]
+    timed = entry["fenics_kl"]["timed"]
+    if peer is None:  # a time budget, and the answer of the harmonic check
+        check = entry.get("check", {})
+        same = timed.get("n") is not None and timed.get("n") == check.get("n")
+        error = entry.get("error")
+        met = (timed["solve_s"] <= bound and same and error is not None
+               and error <= CAP_TOLERANCE)
+        return {"target": f"<= {bound:g} s, same n, load within {CAP_TOLERANCE:.0%} of the "
+                          f"harmonic check", "met": met}
+    ratio = entry["ratios"].get(peer, {}).get("solve_ratio")
+    met = ratio is not None and ratio <= bound and entry["ratios"][peer]["fenics_kl_within"]
+    return {"target": f"within the tolerance in <= {bound:g} x {peer}'s time", "met": met}
+
+
+def load_average() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def speed_case(case: str, python: str | None) -> dict:
+    """fenics-kl's first and timed runs of ``case`` and its peers, with the ratios."""
+    entry = {"measured_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+             "load_average_before": load_average()}
+    first = fenics_run(case, first=True)
+    timed = fenics_run(case)
+    entry["fenics_kl"] = {"first": first, "timed": timed}
+    if case == CAP_SCENE:
+        check = fenics_run(CAP_CHECK)
+        entry["check"] = check
+        if timed["value"] is not None and check["value"] is not None:
+            entry["error"] = abs(timed["value"] / check["value"] - 1.0)
+    peers = {}
+    for script in SPEED_CASES[case]:
+        if python and (ROOT / "scripts" / "peers" / script).exists():
+            record = peer_run(python, script)
+            peers[record["peer"]] = record
+    entry["peers"] = peers
+    entry["ratios"] = speed_ratios(timed, peers) if peers else {}
+    entry["target"] = speed_target(case, entry)
+    entry["load_average_after"] = load_average()
+    return entry
+
+
+def peers_python() -> str:
+    """The peers' virtual environment (created once by ``scripts/peers/setup``)."""
+    _, stdout = timed_subprocess([str(ROOT / "scripts" / "peers" / "setup")])
+    return stdout.strip().splitlines()[-1]
+
+
+def speed_budget(skip_cap3d: bool, previous: dict | None = None) -> dict:
+    """The ``speed`` key: every case of :data:`SPEED_CASES` (the cap's unless skipped) and
+    the machine; cases not measured now are kept from ``previous`` (``--merge``)."""
+    uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    python = peers_python()
+    cases = dict((previous or {}).get("cases", {}))
+    for case in SPEED_CASES:
+        if case == CAP_SCENE and skip_cap3d:
+            continue
+        cases[case] = speed_case(case, python)
+    return {"speed": {"machine": {"cores": os.cpu_count(), "uptime_before": uptime,
+                                  "uptime_after": subprocess.run(
+                                      ["uptime"], capture_output=True, text=True).stdout.strip()},
+                      "cases": cases}}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=False)
@@ -326,11 +548,22 @@ def main() -> int:
     parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     parser.add_argument("--effects-only", action="store_true",
                         help="measure effects_off_saving only (--only effects)")
-    parser.add_argument("--only", nargs="+", choices=("cap", "jit", "surface", "effects"),
-                        help="measure these groups of keys only")
+    parser.add_argument("--only", nargs="+",
+                        choices=("cap", "jit", "surface", "effects", "speed"),
+                        help="measure these groups of keys only (speed: only on the host)")
     parser.add_argument("--merge", action="store_true",
                         help="update the keys measured in an existing DIR/bench.json")
+    parser.add_argument("--skip-cap3d", action="store_true",
+                        help="speed: leave out cap-3d-lambda8 (minutes; --merge keeps the last)")
+    parser.add_argument("--docs", action="store_true",
+                        help="speed: rewrite the side-by-side section of docs/performance.md")
+    parser.add_argument("--speed-child", choices=(*SPEED_CASES, CAP_CHECK),
+                        help=argparse.SUPPRESS)
+    parser.add_argument("--first", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.speed_child:  # one fenics-kl run of the speed group, inside the toolchain
+        print("BENCH " + json.dumps(speed_child(args.speed_child, args.first)))
+        return 0
     if args.child:  # one configuration, possibly under mpirun
         from mpi4py import MPI
 
@@ -341,14 +574,21 @@ def main() -> int:
         return 0
 
     groups = {"cap": cap_budget, "jit": cold_jit, "surface": lambda: surface_budget(args.max_dofs),
-              "effects": lambda: {"effects_off_saving": effects_budget()}}
-    chosen = args.only or (["effects"] if args.effects_only else list(groups))
+              "effects": lambda: {"effects_off_saving": effects_budget()},
+              "speed": lambda: speed_budget(args.skip_cap3d, bench.get("speed"))}
+    # every group but speed by default: speed runs on the host, the others in the toolchain
+    chosen = args.only or (["effects"] if args.effects_only else list(groups)[:-1])
     bench = {}
     if args.merge and args.out and (args.out / "bench.json").exists():
         bench = json.loads((args.out / "bench.json").read_text())
     for name in chosen:
         bench.update(groups[name]())
-    return write(bench, args.out)
+    code = write(bench, args.out)
+    if args.docs and "speed" in bench:
+        from accuracy_vs_cost import replace_speed_section
+
+        replace_speed_section(bench["speed"], ROOT / "docs" / "performance.md")
+    return code
 
 
 def surface_budget(max_dofs: int) -> dict:

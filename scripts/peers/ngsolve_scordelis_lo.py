@@ -27,7 +27,7 @@ import common
 
 _start = time.perf_counter()
 import ngsolve as ngs  # noqa: E402
-from netgen.occ import X, Y, Z, Axes, Cylinder, OCCGeometry, Pnt, WorkPlane  # noqa: E402
+from netgen.occ import Axes, Cylinder, OCCGeometry, Pnt, WorkPlane, X, Y, Z  # noqa: E402
 
 IMPORT_S = time.perf_counter() - _start
 PROBLEM = "scordelis-lo"
