@@ -414,7 +414,13 @@ def last_json_line(stdout: str, prefix: str = "") -> dict:
     lines = [x for x in stdout.splitlines() if x.strip() and x.startswith(prefix)]
     if not lines:
         raise ValueError(f"no line starting with {prefix!r} in the output")
-    return json.loads(lines[-1][len(prefix):])
+    try:
+        record = json.loads(lines[-1][len(prefix):])
+    except json.JSONDecodeError:
+        record = None
+    if not isinstance(record, dict):
+        raise ValueError(f"the last output line is not a JSON object: {lines[-1][:200]!r}")
+    return record
 
 
 def peer_record(stdout: str) -> dict:
