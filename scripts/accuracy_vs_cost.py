@@ -536,7 +536,10 @@ def speed_lines(speed: dict) -> list[str]:
              "fresh process; *process s* includes the imports, gmsh and the cached forms); "
              "a peer's *s* is the wall time of its model build and solve without the Python "
              "import, its fastest run within the tolerance (the meshes are tried coarse to "
-             "fine). The roof runs to its first limit, the cap to its first bifurcation.", "",
+             "fine; its *process s* is the whole script: every mesh tried, and the imports). "
+             "The ratio is fenics-kl's *s* over the peer's *s*. The roof runs to its first "
+             "limit, the cap to its first bifurcation. The tolerance is "
+             f"{_percent(_tolerance(speed))} of the reference.", "",
              "| case | code | run | DOFs | answer | reference | error | steps | Newton its "
              "| s | process s | first run s (JIT s) | fenics-kl / peer |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -553,6 +556,8 @@ def speed_lines(speed: dict) -> list[str]:
         ratios = "; ".join(
             f"{peer}: {r['solve_ratio']:.3g} ({r['process_ratio']:.3g} by process)"
             for peer, r in entry["ratios"].items() if r["solve_ratio"] is not None)
+        if any(not r["fenics_kl_within"] for r in entry["ratios"].values()):
+            ratios += " (fenics-kl not within the tolerance)"
         lines.append(
             f"| {case} | fenics-kl | as shipped | {timed['dofs']} | {answer} | {reference} "
             f"| {_percent(error)} | {timed['steps']} | {timed['newton_iterations']} "
@@ -574,6 +579,12 @@ def speed_lines(speed: dict) -> list[str]:
                  f"{', '.join(map(str, entry['load_average_after']))}")
         lines.append(f"| {case} | {entry['target']['target']} | {met} | {loads} |")
     return [*lines, ""]
+
+
+def _tolerance(speed: dict) -> float | None:
+    """The peers' common tolerance (scripts/peers/common.py), from their records."""
+    found = {r["tolerance"] for e in speed.get("cases", {}).values() for r in e["peers"].values()}
+    return found.pop() if len(found) == 1 else None
 
 
 def _percent(error: float | None) -> str:

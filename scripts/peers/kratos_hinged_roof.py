@@ -31,6 +31,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # spinning threads on share
 import argparse
 import math
 import time
+from importlib.metadata import version
 
 import common
 
@@ -143,7 +144,7 @@ def main() -> None:
                             f"{run['iterations']} iterations, {run['seconds']:.2f} s")
             if run["error"] is not None and run["error"] <= args.tolerance:
                 break
-    common.emit("kratos", KM.KratosGlobals.Kernel.Version(), PROBLEM, runs,
+    common.emit("kratos", version("KratosMultiphysics"), PROBLEM, runs,
                 KM.ParallelUtilities.GetNumThreads(), IMPORT_S, args.tolerance,
                 method="thin corotational shells, displacement control to the first limit",
                 dw=args.dw)

@@ -24,6 +24,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # spinning threads on share
 import argparse
 import math
 import time
+from importlib.metadata import version
 
 import common
 
@@ -107,7 +108,7 @@ def main() -> None:
                             f"(error {run['error']:.2e}), {run['seconds']:.3f} s")
             if run["error"] <= args.tolerance:
                 break
-    common.emit("kratos", KM.KratosGlobals.Kernel.Version(), PROBLEM, runs,
+    common.emit("kratos", version("KratosMultiphysics"), PROBLEM, runs,
                 KM.ParallelUtilities.GetNumThreads(), IMPORT_S, args.tolerance,
                 method="thin corotational shells, linear, quarter model", repeats=args.repeats)
 
