@@ -43,7 +43,7 @@ Keys of bench.json (all measured by this script):
   process wall time (``process_s``, imports included), the run's own ``wall_time_s`` and
   ``jit_time_s`` from its summary, and ``solve_s``, their difference. The roof runs to its
   first limit (``[path] stop_at_limit``), ``cap-3d-lambda8`` to its first bifurcation; the
-  latter's first run is a one-step path (the same forms: the ~10 minute path runs once), and
+  latter's first run is one step on a coarse mesh (the same forms: the long path runs once), and
   its reference is the meridian model's harmonic check on the same path steps
   (``scripts/cap_3d_vs_harmonics.py``). The peers (``scripts/peers/*.py``, in the virtual
   environment of ``scripts/peers/setup``) print one JSON record each
@@ -352,6 +352,8 @@ SPEED_TARGETS = {"hinged-roof": ("kratos", 2.0), "scordelis-lo": ("ngsolve", 2.0
 CAP_TOLERANCE = 0.01
 #: the scene and the harmonic check of the cap case (scripts/cap_3d_vs_harmonics.py)
 CAP_SCENE, CAP_CHECK = "cap-3d-lambda8", "cap-harmonics-lambda8"
+#: the mesh of the cap's first, form-loading run (``[mesh] elements``; the scene has 21)
+CAP_FIRST_ELEMENTS = 6
 #: keys every peer record has (scripts/peers/common.py)
 PEER_KEYS = ("peer", "version", "problem", "reference", "tolerance", "runs", "best")
 
@@ -359,7 +361,7 @@ PEER_KEYS = ("peer", "version", "problem", "reference", "tolerance", "runs", "be
 def speed_scene(case: str, first: bool = False):
     """The scene of a speed case as shipped, output files off: the roof to its first limit
     (``PROBLEMS["hinged-roof"].changes``), the cap to its first bifurcation; the cap's first
-    (form-loading) run stops after one step."""
+    (form-loading) run is one step on a coarse mesh (the same forms)."""
     from accuracy_vs_cost import PROBLEMS, scene_variant
     from cap_3d_vs_harmonics import scene as cap_scene
 
@@ -367,8 +369,9 @@ def speed_scene(case: str, first: bool = False):
         return cap_scene(CAP_CHECK, path_like=CAP_SCENE)
     if case == CAP_SCENE:
         scene = cap_scene(CAP_SCENE)
-        if first:
+        if first:  # the forms do not depend on the mesh: one step on a coarse one
             scene.path_control["max_steps"] = 1
+            scene.mesh["elements"] = CAP_FIRST_ELEMENTS
         return scene
     problem = PROBLEMS[case]
     return scene_variant(problem.scene, problem.changes)
