@@ -586,7 +586,8 @@ def main() -> int:
               "effects": lambda: {"effects_off_saving": effects_budget()},
               "speed": lambda: speed_budget(args.skip_cap3d, bench.get("speed"))}
     # every group but speed by default: speed runs on the host, the others in the toolchain
-    chosen = args.only or (["effects"] if args.effects_only else list(groups)[:-1])
+    chosen = args.only or (["effects"] if args.effects_only
+                           else [name for name in groups if name != "speed"])
     bench = {}
     if args.merge and args.out and (args.out / "bench.json").exists():
         bench = json.loads((args.out / "bench.json").read_text())
