@@ -64,6 +64,7 @@ import sys
 import tempfile
 import time
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -534,20 +535,26 @@ def peers_python() -> str:
     return stdout.strip().splitlines()[-1]
 
 
-def speed_budget(skip_cap3d: bool, previous: dict | None = None) -> dict:
+def uptime() -> str:
+    return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+
+
+def speed_budget(skip_cap3d: bool, previous: dict | None = None,
+                 save: Callable[[dict], object] | None = None) -> dict:
     """The ``speed`` key: every case of :data:`SPEED_CASES` (the cap's unless skipped) and
-    the machine; cases not measured now are kept from ``previous`` (``--merge``)."""
-    uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    the machine; cases not measured now are kept from ``previous`` (``--merge``). ``save``
+    receives the key after every case (a long run keeps what it measured)."""
+    machine = {"cores": os.cpu_count(), "uptime_before": uptime()}
     python = peers_python()
-    cases = dict((previous or {}).get("cases", {}))
+    speed = {"machine": machine, "cases": dict((previous or {}).get("cases", {}))}
     for case in SPEED_CASES:
         if case == CAP_SCENE and skip_cap3d:
             continue
-        cases[case] = speed_case(case, python)
-    return {"speed": {"machine": {"cores": os.cpu_count(), "uptime_before": uptime,
-                                  "uptime_after": subprocess.run(
-                                      ["uptime"], capture_output=True, text=True).stdout.strip()},
-                      "cases": cases}}
+        speed["cases"][case] = speed_case(case, python)
+        machine["uptime_after"] = uptime()
+        if save:
+            save({"speed": speed})
+    return {"speed": speed}
 
 
 def main() -> int:
@@ -584,7 +591,8 @@ def main() -> int:
 
     groups = {"cap": cap_budget, "jit": cold_jit, "surface": lambda: surface_budget(args.max_dofs),
               "effects": lambda: {"effects_off_saving": effects_budget()},
-              "speed": lambda: speed_budget(args.skip_cap3d, bench.get("speed"))}
+              "speed": lambda: speed_budget(args.skip_cap3d, bench.get("speed"),
+                                            lambda part: save({**bench, **part}, args.out))}
     # every group but speed by default: speed runs on the host, the others in the toolchain
     chosen = args.only or (["effects"] if args.effects_only
                            else [name for name in groups if name != "speed"])
@@ -634,12 +642,17 @@ def surface_budget(max_dofs: int) -> dict:
     return bench
 
 
-def write(bench: dict, out: Path | None) -> int:
+def save(bench: dict, out: Path | None) -> str:
+    """``bench`` as JSON text, written to ``out/bench.json`` when ``out`` is given."""
     text = json.dumps(bench, indent=2)
-    print(text)
     if out:
         out.mkdir(parents=True, exist_ok=True)
         (out / "bench.json").write_text(text + "\n")
+    return text
+
+
+def write(bench: dict, out: Path | None) -> int:
+    print(save(bench, out))
     return 0
 
 
