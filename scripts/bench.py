@@ -3,6 +3,7 @@
     scripts/debian-run python3 scripts/bench.py --out DIR [--max-dofs N]
         [--only cap jit surface effects] [--merge]
     python3 scripts/bench.py --only speed --out DIR [--skip-cap3d] [--merge] [--docs]
+    python3 scripts/bench.py --docs-only --out DIR
 
 Keys of bench.json (all measured by this script):
 
@@ -50,7 +51,7 @@ Keys of bench.json (all measured by this script):
   (``scripts/peers/common.py``); ``ratios`` are fenics-kl's ``solve_s`` (and ``process_s``)
   over the peer's time of its fastest run within the tolerance (0.1 %). ``load_average``:
   ``os.getloadavg()`` before and after. ``--docs`` rewrites the side-by-side section of
-  ``docs/performance.md`` from the result.
+  ``docs/performance.md`` from the result, ``--docs-only`` from an existing DIR/bench.json.
 """
 
 from __future__ import annotations
@@ -573,12 +574,23 @@ def main() -> int:
                         help="speed: leave out cap-3d-lambda8 (minutes; --merge keeps the last)")
     parser.add_argument("--docs", action="store_true",
                         help="speed: rewrite the side-by-side section of docs/performance.md")
+    parser.add_argument("--docs-only", action="store_true",
+                        help="rewrite that section from DIR/bench.json, measure nothing")
     parser.add_argument("--speed-child", choices=(*SPEED_CASES, CAP_CHECK),
                         help=argparse.SUPPRESS)
     parser.add_argument("--first", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.speed_child:  # one fenics-kl run of the speed group, inside the toolchain
         print("BENCH " + json.dumps(speed_child(args.speed_child, args.first)))
+        return 0
+    if args.docs_only:
+        from accuracy_vs_cost import replace_speed_section
+
+        path = (args.out or Path(".")) / "bench.json"
+        bench = json.loads(path.read_text()) if path.exists() else {}
+        if "speed" not in bench:
+            parser.error(f"--docs-only: {path}: no 'speed' key (run --only speed --out DIR)")
+        replace_speed_section(bench["speed"], ROOT / "docs" / "performance.md")
         return 0
     if args.child:  # one configuration, possibly under mpirun
         from mpi4py import MPI
