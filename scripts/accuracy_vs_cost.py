@@ -538,7 +538,8 @@ def speed_lines(speed: dict) -> list[str]:
              "import, its fastest run within the tolerance (the meshes are tried coarse to "
              "fine; its *process s* is the whole script: every mesh tried, and the imports). "
              "The ratio is fenics-kl's *s* over the peer's *s*. The roof runs to its first "
-             "limit, the cap to its first bifurcation. The tolerance is "
+             "limit, the cap to its first bifurcation (its first run: one step on a coarse "
+             "mesh, the same forms). The tolerance is "
              f"{_percent(_tolerance(speed))} of the reference.", "",
              "| case | code | run | DOFs | answer | reference | error | steps | Newton its "
              "| s | process s | first run s (JIT s) | fenics-kl / peer |",
@@ -561,16 +562,16 @@ def speed_lines(speed: dict) -> list[str]:
         lines.append(
             f"| {case} | fenics-kl | as shipped | {timed['dofs']} | {answer} | {reference} "
             f"| {_percent(error)} | {timed['steps']} | {timed['newton_iterations']} "
-            f"| {timed['solve_s']:.3g} | {timed['process_s']:.3g} "
-            f"| {first['process_s']:.3g} ({first['jit_time_s']:.3g}) | {ratios} |")
+            f"| {_seconds(timed['solve_s'])} | {_seconds(timed['process_s'])} "
+            f"| {_seconds(first['process_s'])} ({_seconds(first['jit_time_s'])}) | {ratios} |")
         for peer, record in entry["peers"].items():
             run = record["best"] or min(record["runs"], key=lambda r: r["error"] or math.inf)
             mark = "" if record["best"] else " (none within the tolerance; most accurate)"
             lines.append(
                 f"| {case} | {peer} {record['version']} | {run['label']}{mark} | {run['dofs']} "
                 f"| {run['value']:.6g} | {record['reference']:.6g} | {_percent(run['error'])} "
-                f"| {run.get('steps', '')} | {run.get('iterations', '')} | {run['seconds']:.3g} "
-                f"| {record['process_s']:.3g} | | |")
+                f"| {run.get('steps', '')} | {run.get('iterations', '')} "
+                f"| {_seconds(run['seconds'])} | {_seconds(record['process_s'])} | | |")
     lines += ["", "| case | target (issue 14) | met | load average before, after |",
               "|---|---|---|---|"]
     for case, entry in speed.get("cases", {}).items():
@@ -585,6 +586,10 @@ def _tolerance(speed: dict) -> float | None:
     """The peers' common tolerance (scripts/peers/common.py), from their records."""
     found = {r["tolerance"] for e in speed.get("cases", {}).values() for r in e["peers"].values()}
     return found.pop() if len(found) == 1 else None
+
+
+def _seconds(seconds: float) -> str:
+    return f"{seconds:.3g}" if seconds < 100 else f"{seconds:.0f}"
 
 
 def _percent(error: float | None) -> str:
