@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,11 +59,20 @@ class AnalysisError(RuntimeError):
 
 
 class Run:
-    """A scene being computed: model, compiled problem, outputs."""
+    """A scene being computed: model, compiled problem, outputs.
 
-    def __init__(self, scene: Scene, out: Path, comm: MPI.Comm = MPI.COMM_WORLD,
-                 resume: bool = False):
-        self.scene, self.out, self.comm, self.resume = scene, Path(out), comm, resume
+    ``out`` None: nothing is written (the rows stay in ``writer.rows``, the summary in
+    ``summary``); ``on_point(row, u)`` is called at every recorded state with its path.csv
+    row and the model's displacement ``u`` (a dolfinx Function) holding that state.
+    """
+
+    def __init__(self, scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
+                 resume: bool = False, on_point: Callable[[dict, object], None] | None = None):
+        if out is None and resume:
+            raise ValueError("a resumed run needs the folder it resumes")
+        self.scene, self.comm, self.resume = scene, comm, resume
+        self.out = None if out is None else Path(out)
+        self.on_point = on_point
         self.start = time.perf_counter()
         self.restored = not resume  # a resumed run's summary is written once it is restored
         self.previous_sessions: list[float] = []  # wall times of the runs this one resumes
@@ -95,7 +105,7 @@ class Run:
         self.fields = None
         self._last = None  # (state, load) last recorded, for the final pictures
         self.meridian = None
-        if scene.model == "axisymmetric" and scene.output["plots"]:
+        if scene.model == "axisymmetric" and scene.output["plots"] and out is not None:
             from fenics_kl.output.meridian import MeridianRecorder
 
             self.meridian = MeridianRecorder(out, self.model,
@@ -127,7 +137,7 @@ class Run:
         """ParaView fields; a resumed run writes its steps into files of its own."""
         from dolfinx import common
 
-        if not (self.scene.output["fields"] and common.has_adios2):
+        if self.out is None or not (self.scene.output["fields"] and common.has_adios2):
             return None
         from fenics_kl.output.fields import FieldWriter
 
@@ -193,6 +203,19 @@ class Run:
             progress += f"  f1 {row['f1_hz']: .2f} Hz"
         log.log(logging.DEBUG if self.compact else logging.INFO, progress)
         self.timings["output"] = self.timings.get("output", 0.0) + time.perf_counter() - started
+        if self.on_point is not None:
+            self.problem.set_state(x, load)
+            self.on_point(dict(row), self.model.u)
+
+    def displacement(self):
+        """A copy of the displacement (a dolfinx Function) at the last recorded state
+        (None before any)."""
+        if self._last is None:
+            return None
+        self.problem.set_state(*self._last)
+        u = self.model.u.copy()
+        u.name = "displacement"
+        return u
 
     def wall_time(self) -> None:
         """``wall_time_s``: this run's wall time plus that of the runs it resumes."""
@@ -235,6 +258,8 @@ class Run:
             self.fields.close()
         if self.meridian:
             self.meridian.close()
+        if self.out is None:
+            return self.summary
         if self.scene.output["plots"] and self.scene.model == "surface" and self._last:
             from fenics_kl.output.plots import save_surface_state
 
@@ -693,6 +718,8 @@ def _critical_count(run: Run) -> int:
 def _checkpoint(run: Run, pending, key: str, continuation) -> None:
     point, negative = pending
     run.checkpoint()
+    if run.out is None:  # a run without folder keeps nothing to resume from
+        return
     counters = {"newton_iterations": run.summary["newton_iterations"],
                 "failed_increments": run.summary["failed_increments"]
                 + continuation.failed_increments}
@@ -868,13 +895,27 @@ def run_scene(scene: Scene, out: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         if folder.nothing_to_do is not None:
             log.info("%s: %s", out, folder.nothing_to_do)
             return folder.previous
-        run = Run(scene, Path(out), comm, resume)
-        converged = False
-        try:
-            converged = ANALYSES[scene.analysis](run)
-        finally:
-            summary = run.finish(converged)
+        summary = compute(scene, Path(out), comm, resume).summary
     finally:
         if own:
             folder.release()
     return summary
+
+
+def compute(scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
+            resume: bool = False, on_point: Callable[[dict, object], None] | None = None) -> Run:
+    """Build and run ``scene``; the finished :class:`Run` (``run.summary``, ``run.writer.rows``,
+    ``run.displacement()``). ``out``: a folder already claimed (:func:`claim_output`), or None
+    to write nothing; ``on_point``: see :class:`Run`."""
+    if scene.analysis not in ANALYSES:
+        raise SceneError(
+            f"{scene.path}: scene.analysis: {scene.analysis!r} is not available in this version; "
+            f"available: {', '.join(ANALYSES)}"
+        )
+    run = Run(scene, out, comm, resume, on_point)
+    converged = False
+    try:
+        converged = ANALYSES[scene.analysis](run)
+    finally:
+        run.finish(converged)
+    return run

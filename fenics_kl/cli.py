@@ -1,4 +1,9 @@
-"""Command line: ``fenics-kl run [SCENE] [--out DIR]`` and ``fenics-kl describe SCENE``.
+"""Command line: ``fenics-kl run [SCENE] [--out DIR] [--set KEY=VALUE ...]`` and
+``fenics-kl describe SCENE``: a thin layer over the Python API (:mod:`fenics_kl.api`).
+
+``--set material.thickness=1e-3`` changes one scene value by its key path (as
+``Scene.with_values`` does; repeatable), the value read as a TOML literal (``1e-3``,
+``true``, ``[0, 0, -1]``, ``'"dead"'``; a bare word such as ``dead`` is taken as a string).
 
 Exit codes: 0 done (also a resume with nothing left to do); 1 the analysis failed, or the
 output folder was refused (in use by another run, holding other results, no resumable state
@@ -12,13 +17,13 @@ from __future__ import annotations
 
 import argparse
 import logging
+import re
 import sys
-from importlib import resources
+import tomllib
 from pathlib import Path
+from typing import Any
 
-from fenics_kl.scene import SceneError, load_scene, parse_scene
-
-DEFAULT_SCENE = "default.toml"
+from fenics_kl.scene import SceneError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,26 +36,49 @@ def _parser() -> argparse.ArgumentParser:
                      help="continue the interrupted path run saved in DIR (its output folder)")
     run.add_argument("--overwrite", action="store_true",
                      help="replace the results the output folder holds (else refused)")
+    run.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="values",
+                     help="set a scene value by key path, VALUE a TOML literal (repeatable): "
+                          "--set material.thickness=1e-3 --set path.max_step=0.1")
     level = run.add_mutually_exclusive_group()
     level.add_argument("-q", "--quiet", action="store_true", help="errors only")
     level.add_argument("-v", "--verbose", action="store_true",
                        help="every step, Newton (SNES) iterations and time per phase")
     describe = commands.add_parser("describe", help="what a scene builds, without solving")
     describe.add_argument("scene", nargs="?")
+    describe.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                          dest="values", help="set a scene value by key path (as for run)")
     return parser
 
 
-def _read(path: str | None):
-    if path is not None:
-        return load_scene(path)
-    import tomllib
-
-    text = resources.files("fenics_kl").joinpath("data", DEFAULT_SCENE).read_text()
-    return parse_scene(tomllib.loads(text), f"<embedded {DEFAULT_SCENE}>")
+#: a bare word ``--set KEY=word`` takes as a string
+_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
 
 
-def _configure_logging(out: Path, quiet: bool, verbose: bool, rank: int,
-                       append: bool = False) -> None:
+def set_values(pairs: list[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` strings as key path -> value, each VALUE a TOML literal (a bare word
+    a string); :class:`SceneError` naming the key for a malformed one."""
+    values: dict[str, Any] = {}
+    for pair in pairs:
+        key, equals, text = pair.partition("=")
+        key = key.strip()
+        if not equals or not key:
+            raise SceneError(f"--set {pair}: expected KEY=VALUE, e.g. --set "
+                             "material.thickness=1e-3")
+        try:
+            value = tomllib.loads(f"value = {text.strip()}")["value"]
+        except tomllib.TOMLDecodeError:
+            if _WORD.fullmatch(text.strip()) is None:
+                raise SceneError(f"--set {key}: {text!r} is not a TOML value (a number, true "
+                                 "or false, a \"string\", a [list] or an {inline table})"
+                                 ) from None
+            value = text.strip()
+        values[key] = value
+    return values
+
+
+def _configure_logging(quiet: bool, verbose: bool, rank: int) -> None:
+    """The console (rank 0); ``run.log`` in the output folder is the API's
+    (:func:`fenics_kl.api.run`), opened once the folder is claimed."""
     logger = logging.getLogger("fenics_kl")
     logger.setLevel(logging.DEBUG)
     logger.handlers.clear()
@@ -61,11 +89,6 @@ def _configure_logging(out: Path, quiet: bool, verbose: bool, rank: int,
     console.setLevel(logging.ERROR if quiet else logging.DEBUG if verbose else logging.INFO)
     console.setFormatter(logging.Formatter("%(message)s"))
     logger.addHandler(console)
-    out.mkdir(parents=True, exist_ok=True)
-    logfile = logging.FileHandler(out / "run.log", mode="a" if append else "w")
-    logfile.setLevel(logging.DEBUG)
-    logfile.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
-    logger.addHandler(logfile)
 
 
 #: exit code of a path run that reached max_steps before its stop criterion
@@ -108,10 +131,10 @@ def _error(error: Exception | str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    from fenics_kl import api
     from fenics_kl.analyses import AnalysisError
     from fenics_kl.output.state import FolderError, ResumeError
 
-    folder = None
     try:
         if args.command == "run" and args.resume is not None:
             if args.overwrite:
@@ -122,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
                 _error(f"--out {args.out} and --resume {args.resume} name different folders: "
                        "a resumed run writes into the folder it resumes (drop --out)")
                 return 2
-        scene = _read(args.scene)
+        scene = api.load(args.scene, set_values(args.values))
         from mpi4py import MPI
 
         if args.command == "describe":
@@ -131,23 +154,20 @@ def main(argv: list[str] | None = None) -> int:
             if MPI.COMM_WORLD.rank == 0:
                 print(describe(scene))
             return 0
-        from fenics_kl.analyses import claim_output, run_scene
-
         out = Path(args.resume or args.out or Path("results") / scene.name)
         resume = args.resume is not None
-        # every check on the folder before anything is written into it
-        folder = claim_output(scene, out, resume=resume, overwrite=args.overwrite)
-        if folder.nothing_to_do is not None:
-            if MPI.COMM_WORLD.rank == 0 and not args.quiet:
-                print(f"fenics-kl: {out}: {folder.nothing_to_do}")
-            incomplete = (folder.previous or {}).get("stop_criterion_met") is False
-            return INCOMPLETE if incomplete else 0
-        _configure_logging(out, args.quiet, args.verbose, MPI.COMM_WORLD.rank, resume)
+        _configure_logging(args.quiet, args.verbose, MPI.COMM_WORLD.rank)
         if scene.analysis == "path":
             _stop_after_the_step()
             if args.verbose:
                 _verbose_solvers()
-        summary = run_scene(scene, out, resume=resume, folder=folder)
+        # every check on the folder (api.run) before anything is written into it
+        result = api.run(scene, out, resume=resume, overwrite=args.overwrite)
+        summary = result.summary
+        if result.nothing_to_do is not None:
+            if MPI.COMM_WORLD.rank == 0 and not args.quiet:
+                print(f"fenics-kl: {out}: {result.nothing_to_do}")
+            return INCOMPLETE if summary.get("stop_criterion_met") is False else 0
     except SceneError as error:
         _error(error)
         return 2
@@ -157,9 +177,6 @@ def main(argv: list[str] | None = None) -> int:
     except (AnalysisError, ResumeError, FolderError) as error:
         _error(error)
         return 1
-    finally:
-        if folder is not None:
-            folder.release()
     if not summary["converged"]:
         print(f"fenics-kl: {summary.get('error', 'the analysis did not converge')}; "
               f"completed steps are in {out}", file=sys.stderr)

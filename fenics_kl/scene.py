@@ -8,7 +8,9 @@ and what is allowed.
 
 from __future__ import annotations
 
+import copy
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -204,6 +206,18 @@ class Scene:
     output: dict
     raw: dict = field(repr=False, default_factory=dict)
 
+    def with_values(self, values: dict[str, Any]) -> Scene:
+        """A new validated scene: this one with each ``KEY.PATH = value`` of ``values`` set
+        (e.g. ``{"material.thickness": 1e-3, "loads.point[0].force": [0, 0, -1]}``).
+
+        The whole scene is validated again, so a bad key path or value raises the same
+        one-line :class:`SceneError` as a scene file holding it; this scene is unchanged.
+        """
+        data = copy.deepcopy(self.raw)
+        for key, value in values.items():
+            set_value(data, key, value, f"{self.path}: ")
+        return parse_scene(data, self.path)
+
 
 def _check(where: str, key: str, value: Any, spec: Key) -> Any:
     if spec.kind is list:
@@ -394,6 +408,49 @@ def _check_harmonics(where: str, model: str, analysis: str, boundary: dict, load
                          "'clamped', 'simply_supported', 'free'")
     if "moment" in loads:
         raise SceneError(f"{where}: not available with loads.moment (no load stiffness for it)")
+
+
+_SEGMENT = re.compile(r"([^.\[\]]+)((?:\[\d+\])*)")
+
+
+def set_value(data: dict, key: str, value: Any, prefix: str = "") -> None:
+    """Set ``data[KEY][PATH]...`` from a dotted key path (``material.thickness``,
+    ``loads.point[0].force``); missing tables on the way are created. A path through a
+    value that is not a table (or list), or a list index out of range, raises
+    :class:`SceneError` naming the key."""
+    steps: list[str | int] = []
+    for part in key.split("."):
+        match = _SEGMENT.fullmatch(part)
+        if match is None:
+            raise SceneError(f"{prefix}{key}: not a key path (TABLE.KEY, e.g. "
+                             "material.thickness; loads.point[0].force for a list entry)")
+        steps.append(match.group(1))
+        steps += [int(i) for i in re.findall(r"\d+", match.group(2))]
+    node: Any = data
+    for i, step in enumerate(steps):
+        last = i == len(steps) - 1
+        where = _key_path(steps[: i + 1])
+        if isinstance(step, int):
+            if not isinstance(node, list) or not -len(node) <= step < len(node):
+                size = f"a list of {len(node)}" if isinstance(node, list) else "not a list"
+                raise SceneError(f"{prefix}{where}: no such entry ({_key_path(steps[:i])} is "
+                                 f"{size})")
+        elif not isinstance(node, dict):
+            raise SceneError(f"{prefix}{where}: {_key_path(steps[:i])} is not a table")
+        if last:
+            node[step] = value
+        elif isinstance(step, str) and step not in node:
+            node[step] = {} if isinstance(steps[i + 1], str) else []
+            node = node[step]
+        else:
+            node = node[step]
+
+
+def _key_path(steps: list[str | int]) -> str:
+    text = ""
+    for step in steps:
+        text += f"[{step}]" if isinstance(step, int) else f"{'.' if text else ''}{step}"
+    return text
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -46,14 +46,17 @@ def remove_results(directory: str | Path) -> None:
 
 
 class ResultsWriter:
-    def __init__(self, directory: str | Path, comm: MPI.Comm, columns: list[str],
+    """path.csv and summary.json of a run; ``directory`` None: the rows in memory only
+    (``rows``), nothing written."""
+
+    def __init__(self, directory: str | Path | None, comm: MPI.Comm, columns: list[str],
                  keep: bool = False):
-        self.directory = Path(directory)
+        self.directory = None if directory is None else Path(directory)
         self.comm = comm
         self.columns = columns
         self.rows: list[dict[str, float]] = []
         self._csv = None
-        if comm.rank == 0:
+        if comm.rank == 0 and self.directory is not None:
             self.directory.mkdir(parents=True, exist_ok=True)
             path = self.directory / "path.csv"
             mode = "r+" if keep and path.exists() else "w"
@@ -88,7 +91,7 @@ class ResultsWriter:
 
     def write_summary(self, summary: dict[str, Any]) -> None:
         """Rewrite summary.json atomically (a kill never leaves a half-written file)."""
-        if self.comm.rank != 0:
+        if self.comm.rank != 0 or self.directory is None:
             return
         target = self.directory / "summary.json"
         partial = target.with_suffix(".json.partial")
