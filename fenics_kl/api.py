@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import tomllib
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -130,28 +131,73 @@ def run(scene: Scene | str | Path | Mapping, out: str | Path | None = None, *,
     try:
         if folder.nothing_to_do is not None:
             return _from_folder(out, folder.previous or {}, folder.nothing_to_do, comm)
-        handler = _log_file(out, comm, append=resume)
-        try:
+        with _run_log(out, comm, append=resume):
             finished = compute(scene, out, comm, resume, on_point=callback)
-        finally:
-            if handler is not None:
-                logging.getLogger("fenics_kl").removeHandler(handler)
-                handler.close()
     finally:
         folder.release()
     return _result(finished, out)
 
 
-def _log_file(out: Path, comm: MPI.Comm, append: bool) -> logging.Handler | None:
-    """``out/run.log`` on rank 0: every message the ``fenics_kl`` logger lets through."""
+class _Forward(logging.Handler):
+    """Passes the records of at least ``level`` on to ``parent``'s handlers (propagation
+    as the logger had it before :func:`_run_log` lowered its level)."""
+
+    def __init__(self, level: int, parent: logging.Logger):
+        super().__init__(level)
+        self.parent = parent
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.parent.handle(record)
+
+
+@contextmanager
+def _run_log(out: Path, comm: MPI.Comm, append: bool):
+    """``out/run.log`` on rank 0 with every message of the ``fenics_kl`` logger (DEBUG and
+    up, as the CLI writes it), for the time of a run; what reaches the logger's own handlers
+    and its parents' (a notebook's, a script's ``logging.basicConfig``) is what their level
+    let through before."""
     if comm.rank != 0:
-        return None
+        yield
+        return
+    logger = logging.getLogger("fenics_kl")
+    level, propagate, effective = logger.level, logger.propagate, logger.getEffectiveLevel()
     out.mkdir(parents=True, exist_ok=True)
     handler = logging.FileHandler(out / "run.log", mode="a" if append else "w")
     handler.setLevel(logging.DEBUG)
     handler.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
-    logging.getLogger("fenics_kl").addHandler(handler)
-    return handler
+    added = [handler]
+    if effective > logging.DEBUG:
+        logger.setLevel(logging.DEBUG)
+        for existing in logger.handlers:  # their threshold stays the logger's old one
+            existing.addFilter(_AtLeast(effective))
+        if propagate and logger.parent is not None:
+            logger.propagate = False
+            added.append(_Forward(effective, logger.parent))
+    previous_handlers = list(logger.handlers)
+    for new in added:
+        logger.addHandler(new)
+    try:
+        yield
+    finally:
+        for new in added:
+            logger.removeHandler(new)
+        handler.close()
+        for existing in previous_handlers:
+            for f in [f for f in existing.filters if isinstance(f, _AtLeast)]:
+                existing.removeFilter(f)
+        logger.setLevel(level)
+        logger.propagate = propagate
+
+
+class _AtLeast(logging.Filter):
+    """Records of at least ``level``."""
+
+    def __init__(self, level: int):
+        super().__init__()
+        self.level = level
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.levelno >= self.level
 
 
 def columns(rows: list[dict[str, float]], names: list[str] | None = None) -> dict[str, np.ndarray]:
