@@ -125,7 +125,8 @@ def run(scene: Scene | str | Path | Mapping, out: str | Path | None = None, *,
             on_point(Point(row, u))
 
     if out is None:
-        return _result(compute(scene, None, comm, on_point=callback), None)
+        with _run_log(None, comm, append=False):
+            return _result(compute(scene, None, comm, on_point=callback), None)
     out = Path(out)
     folder = claim_output(scene, out, comm, resume=resume, overwrite=overwrite)
     try:
@@ -151,15 +152,22 @@ class _Forward(logging.Handler):
 
 
 @contextmanager
-def _run_log(out: Path, comm: MPI.Comm, append: bool):
-    """``out/run.log`` on rank 0 with every message of the ``fenics_kl`` logger (DEBUG and
-    up, as the CLI writes it), for the time of a run; what reaches the logger's own handlers
-    and its parents' (a notebook's, a script's ``logging.basicConfig``) is what their level
-    let through before."""
+def _run_log(out: Path | None, comm: MPI.Comm, append: bool):
+    """For the time of a run: messages from rank 0 only (every rank logs the same), and
+    ``out/run.log`` on rank 0 with every message of the ``fenics_kl`` logger (DEBUG and up,
+    as the CLI writes it); what reaches the logger's own handlers and its parents' (a
+    notebook's, a script's ``logging.basicConfig``) is what their level let through before."""
+    logger = logging.getLogger("fenics_kl")
     if comm.rank != 0:
+        disabled, logger.disabled = logger.disabled, True
+        try:
+            yield
+        finally:
+            logger.disabled = disabled
+        return
+    if out is None:
         yield
         return
-    logger = logging.getLogger("fenics_kl")
     level, propagate, effective = logger.level, logger.propagate, logger.getEffectiveLevel()
     out.mkdir(parents=True, exist_ok=True)
     handler = logging.FileHandler(out / "run.log", mode="a" if append else "w")

@@ -219,3 +219,50 @@ def test_the_readme_python_example_runs_as_written(monkeypatch, capsys):
     assert limit["load"] / p_cl == pytest.approx(0.6168, rel=1e-2)
     assert len(namespace["loads"]) == len(namespace["result"].path["load"])
     assert namespace["u"].function_space.mesh.topology.dim == 1
+
+
+# -- under mpirun ----------------------------------------------------------------------------
+SCRIPT = """
+import json, sys
+import fenics_kl
+from mpi4py import MPI
+
+cap = fenics_kl.load(sys.argv[1], {"path.stop_at_limit": True, "stability.frequencies": 0})
+steps = []
+result = fenics_kl.run(cap, on_point=lambda point: steps.append(point.step))
+print(json.dumps({"rank": MPI.COMM_WORLD.rank, "steps": steps,
+                  "limit": result.critical_points[0]["load"],
+                  "w_apex": list(result.path["w_apex"]),
+                  "owned": result.displacement.function_space.dofmap.index_map.size_local}))
+"""
+
+
+@pytest.mark.mpi
+def test_a_script_under_mpirun_gets_the_serial_result(tmp_path, monkeypatch):
+    """Every rank gets the whole path and the same critical points as a serial run (to the
+    solver tolerance, as tests/test_parallel.py), the displacement its own part of the mesh;
+    the messages come once (rank 0)."""
+    import os
+    import subprocess
+    import sys
+
+    script = tmp_path / "sweep.py"
+    script.write_text(SCRIPT)
+    done = subprocess.run(["mpirun", "-n", "2", sys.executable, str(script), str(CAP)],
+                          capture_output=True, text=True, timeout=900, cwd=tmp_path,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == 0, done.stderr
+    ranks = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    assert sorted(r["rank"] for r in ranks) == [0, 1]
+    assert done.stderr.count("unstable branch") == 1  # the warning once, not per rank
+    assert list(tmp_path.iterdir()) == [script]
+    monkeypatch.chdir(tmp_path)
+    serial = kl.run(kl.load(CAP, TO_LIMIT))
+    for r in ranks:
+        assert r["steps"] == list(serial.path["step"])
+        assert r["limit"] == pytest.approx(serial.critical_points[0]["load"], rel=1e-7)
+        np.testing.assert_allclose(r["w_apex"], serial.path["w_apex"], rtol=1e-7,
+                                   atol=1e-9 * abs(serial.path["w_apex"]).max())
+    # the ranks own disjoint parts of the nodes: together the serial count
+    size = serial.displacement.function_space.dofmap.index_map.size_local
+    assert sum(r["owned"] for r in ranks) == size
