@@ -161,6 +161,32 @@ def test_run_into_a_folder_writes_what_the_cli_writes(tmp_path):
         kl.run(scene, out)  # a folder holding results is refused, as on the CLI
 
 
+def _files(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+def test_resume_of_a_complete_run_and_values_belong_to_the_scene(tmp_path):
+    """A resume of a finished run computes nothing and gives its result from the folder; a
+    resume with other values is another scene: refused, the folder byte-identical."""
+    out = tmp_path / "cap5"
+    scene = kl.load(CAP, TO_LIMIT)
+    first = kl.run(scene, out)
+    before = _files(out)
+    calls = []
+    again = kl.run(kl.load(CAP, TO_LIMIT), out, resume=True, on_point=calls.append)
+    assert again.nothing_to_do is not None and "nothing to do" in again.nothing_to_do
+    assert calls == [] and _files(out) == before
+    assert again.summary == json.loads(json.dumps(first.summary))
+    for name, column in first.path.items():
+        np.testing.assert_array_equal(again.path[name], column)
+    assert again.critical_points == again.summary["limit_points"]
+    other = scene.with_values({"material.thickness": 0.0021})
+    with pytest.raises(RuntimeError, match="belongs to a different scene"):
+        kl.run(other, out, resume=True)
+    assert _files(out) == before
+
+
 def _linear_plate_deflection(tmp_path, thickness: float) -> float:
     out = tmp_path / f"plate-h{thickness}"
     fenics_kl("run", str(SCENES / "clamped-plate.toml"), "--out", str(out), "-q",
