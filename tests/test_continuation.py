@@ -179,21 +179,27 @@ class _CountingTruss(TwoBarTruss):
 
 def test_one_assembly_and_factorisation_per_state():
     """Continuation and stability monitor share the tangent: no state is assembled twice.
-    With Newton correctors a step costs its iterations less one (the first reuses the
-    factorisation of the point it starts from) plus one at the converged point (its tangent
-    and inertia); with modified Newton (the default) on this smooth path, where every chord
-    iteration contracts the residual well below ``chord_contraction``, only the latter."""
-    for contraction in (None, continuation.ContinuationSettings.chord_contraction):
+    A step costs its Newton steps plus one at the converged point (its tangent and
+    inertia): with Newton correctors every iteration (less the first with ``chord``, which
+    reuses the factorisation of the point it starts from); with modified Newton (the default)
+    on this smooth path, where every later iteration contracts the residual well below
+    ``chord_contraction``, only the first (none with ``chord``)."""
+    default = continuation.ContinuationSettings(load_scale=1.0).chord_contraction
+    for chord, contraction in ((True, None), (False, None), (False, default), (True, default)):
         truss = _CountingTruss()
         c = continuation.Continuation(truss, start(truss), 0.0,
-                                      settings(chord_contraction=contraction))
+                                      settings(chord=chord, chord_contraction=contraction))
         monitor = stability.StabilityMonitor(truss, nev=2, frequencies=False, tangent=c.tangent)
         steps = list(stability.follow(c, monitor, locate=False))[1:]
         assert c.failed_increments == 0
         assert len(truss.assembled) == len(set(truss.assembled))
         assert c.tangent.assemblies == c.tangent.factorisations == len(truss.assembled)
-        expected = 1 + (sum(p.point.iterations for p in steps) if contraction is None
-                        else len(steps))
+        iterations = sum(p.point.iterations for p in steps)
+        # per step: the corrector's Newton steps (the first reuses the start's factorisation
+        # with ``chord``; with modified Newton only the first is one) + the converged point
+        newton_steps = ((iterations - len(steps) if chord else iterations) if contraction is None
+                        else (0 if chord else len(steps)))
+        expected = 1 + newton_steps + len(steps)
         assert len(truss.assembled) == expected
 
 

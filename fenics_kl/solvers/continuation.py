@@ -15,9 +15,11 @@ block elimination with one step of iterative refinement (:class:`BorderedSystem`
 accurate next to the singular ``K`` of a limit point; where MUMPS reports null pivots the
 bordered matrix is assembled and factorised by LU instead. The first corrector iteration uses
 the factorised tangent of the point the step starts from (a chord step: that factorisation
-exists already for the point's tangent and inertia), the others Newton's. So a step costs its
-Newton iterations plus one assembly and factorisation. In parallel the load unknown is the
-last global row, owned by the last rank.
+exists already for the point's tangent and inertia) when ``chord`` is set; by default the
+first is Newton's, and later ones keep its factorisation while they contract the residual
+fast enough (modified Newton, ``chord_contraction``). So a step typically costs two
+assemblies and factorisations: its predictor's Newton step and its converged point. In
+parallel the load unknown is the last global row, owned by the last rank.
 
 Constraints ``c`` (all dimensionless, scaled by ``sigma = load_scale |dR/dload|_0`` to force
 level, so one absolute tolerance serves both blocks):
@@ -99,7 +101,10 @@ class ContinuationSettings:
     control: PETSc.Vec | None = None  # displacement control: ds is an increment of c . u
     options_prefix: str = "continuation_"
     #: first corrector iteration with the factorised tangent of the point the step leaves
-    #: (a chord step, one assembly and factorisation fewer per step), then Newton
+    #: (a chord step, one assembly and factorisation fewer per step). Next to a bifurcation
+    #: that tangent is nearly singular and a chord step goes astray (on the elastica's buckled
+    #: branch unchecked chord steps cost 36 failed increments): a chord correction longer than
+    #: ``CHORD_STEP_MAX`` of the step is replaced by Newton's
     chord: bool = True
     #: later corrector iterations keep the factorised tangent while each reduces the residual
     #: by at least this factor (modified Newton: a residual costs a small fraction of a tangent
@@ -372,13 +377,23 @@ class _ShellJacobian:
 
 
 class _BorderedSolve:
-    """The preconditioner of the corrector's ``preonly`` KSP: the exact bordered solve."""
+    """The preconditioner of the corrector's ``preonly`` KSP: the exact bordered solve.
+
+    ``check(z)``, when set (a chord step), says whether the correction ``z`` is acceptable;
+    if not, ``fallback()`` linearises at the current iterate and the solve is repeated
+    (a Newton step instead)."""
 
     def __init__(self, system: BorderedSystem):
         self.system = system
+        self.check: Callable[[PETSc.Vec], bool] | None = None
+        self.fallback: Callable[[], None] | None = None
 
     def apply(self, pc, r, z):
         self.system.solve(r, z)
+        if self.check is not None and not self.check(z):
+            self.fallback()
+            self.system.solve(r, z)
+        self.check = None
 
 
 class Continuation:
@@ -512,8 +527,23 @@ class Continuation:
             it, norms = snes.getIterationNumber(), self._fnorms
             if it == 0 and self._chord is not None:
                 # the predictor's first correction with the tangent of the point it left,
-                # factorised already (for its tangent and inertia): a chord step
+                # factorised already (for its tangent and inertia): a chord step, unless it
+                # comes out larger than CHORD_STEP_MAX of the step (next to a nearly singular
+                # tangent, e.g. a bifurcation, it goes astray): then Newton's at the predictor
                 system.linearise(*self._chord)
+                x_it, load_it = x.copy(), load
+                limit = CHORD_STEP_MAX * abs(self._step)
+
+                def small(z, system=system):
+                    du, dl = system.split(z, system.r)
+                    return math.sqrt(self.scaled_inner((du, dl), (du, dl))) <= limit
+
+                def newton_instead():
+                    system.linearise(x_it, load_it)
+                    self._constraint.gradient(x_it, load_it, system.g)  # the row is unchanged
+                    self._refreshes += 1
+
+                self._bordered_solve.check, self._bordered_solve.fallback = small, newton_instead
             elif not (s.chord_contraction is not None and it > 0 and len(norms) > 1
                       and norms[-1] <= s.chord_contraction * norms[-2]):
                 system.linearise(x, load)  # Newton; else the chord steps contract: keep K
@@ -552,16 +582,19 @@ class Continuation:
         ksp = snes.getKSP()
         ksp.setType(PETSc.KSP.Type.PREONLY)
         ksp.getPC().setType(PETSc.PC.Type.PYTHON)
-        ksp.getPC().setPythonContext(_BorderedSolve(system))
+        self._bordered_solve = _BorderedSolve(system)
+        ksp.getPC().setPythonContext(self._bordered_solve)
         snes.setConvergenceTest(converged)
         return snes
 
     def _solve_corrector(
-        self, constraint: _Constraint, x: PETSc.Vec, load: float, base: PathPoint | None = None
+        self, constraint: _Constraint, x: PETSc.Vec, load: float, base: PathPoint | None = None,
+        ds: float = 0.0,
     ) -> tuple[bool, int, PETSc.Vec, float, str]:
         """SNES on the augmented system from the guess ``(x, load)``."""
         self._constraint = constraint
         self._chord = (base.x, base.load) if self.settings.chord and base is not None else None
+        self._step = ds
         self._fnorms = []
         self._refreshes = 0
         system = self.system
@@ -615,7 +648,7 @@ class Continuation:
         chord: bool = True,
     ) -> PathPoint | None:
         ok, iterations, x_new, load_new, self.last_reason = self._solve_corrector(
-            constraint, x, load, base if chord else None
+            constraint, x, load, base if chord else None, ds
         )
         if not ok:
             return None
@@ -756,6 +789,10 @@ class Continuation:
                 self.status = f"reached arclength {new.arclength:.6g}"
                 return
 
+
+#: a chord step (``ContinuationSettings.chord``) longer than this fraction of the step length
+#: (scaled) is replaced by a Newton step at the predictor
+CHORD_STEP_MAX = 0.25
 
 #: largest factor by which the path curvature is extrapolated from one step to the next
 CURVATURE_GROWTH_MAX = 10.0
