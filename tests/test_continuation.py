@@ -95,7 +95,14 @@ def test_failures_stop_with_a_message_keeping_the_points():
     strict = settings(max_iterations=1, tol=1e-16, step_tol=0.0, max_failures=3)
     result = continuation.trace(truss, start(truss), 0.0, strict)
     assert "consecutive failed increments" in result.status
+    assert "max_failures = 3 reached" in result.status  # which limit stopped it
     assert result.failed_increments == 4 and len(result.points) == 1
+    # with a minimum step that the second halving crosses, that limit is named instead
+    shrink = settings(max_iterations=1, tol=1e-16, step_tol=0.0, max_failures=8, ds=0.1,
+                      ds_min=0.03)
+    result = continuation.trace(truss, start(truss), 0.0, shrink)
+    assert "fell below ds_min = 0.03" in result.status
+    assert result.failed_increments == 2
 
 
 def test_zero_load_frequencies_and_inertia():

@@ -737,10 +737,13 @@ class Continuation:
                 self.failure_log.append((point.step, ds, self.last_reason))
                 ds *= s.cutback
                 if failures > s.max_failures or abs(ds) < s.ds_min:
+                    limit = (f"max_failures = {s.max_failures} reached" if failures > s.max_failures
+                             else f"the step length {abs(ds):.3g} fell below ds_min = "
+                                  f"{s.ds_min:.3g}")
                     self.status = (
                         f"stopped after {failures} consecutive failed increments at load "
-                        f"{point.load:.6g} (step {point.step}, last reason: {self.last_reason}; "
-                        f"step length {ds:.3g}, ds_min = {s.ds_min:.3g})"
+                        f"{point.load:.6g} (step {point.step}): {limit}; last reason: "
+                        f"{self.last_reason}"
                     )
                     return
                 continue
