@@ -187,8 +187,9 @@ if rank0:
 # %%
 RTOL = 5e-3
 assert len(limits) == 2, f"expected two limit points, found {len(limits)}"
+assert [c.kind for c in found] == ["limit", "limit"], [c.kind for c in found]
 for name, ref, computed, hand in zip(("upper", "lower"), (upper_ref, lower_ref),
-                                     (c["load"] for c in limits), by_hand):
+                                     (c["load"] for c in limits), by_hand, strict=True):
     assert abs(computed - ref) <= RTOL * ref, f"{name} limit {computed:.6g} vs {ref:.6g}"
     assert abs(hand - computed) <= 1e-4 * ref, f"{name}: by hand {hand:.6g} vs {computed:.6g}"
 if rank0:
