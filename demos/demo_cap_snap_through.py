@@ -44,7 +44,8 @@ from fenics_kl.models.problem import ShellProblem
 from fenics_kl.solvers.continuation import Continuation, ContinuationSettings
 from fenics_kl.solvers.stability import StabilityMonitor, follow
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+#: the shipped scenes, beside this folder (as a notebook: the folder it was opened in)
+SCENES = Path(globals().get("__file__", "demo")).resolve().parent.parent / "scenes"
 #: where the figure goes: $FENICS_KL_DEMO_OUT, else the current directory
 OUT = Path(os.environ.get("FENICS_KL_DEMO_OUT", "."))
 rank0 = MPI.COMM_WORLD.rank == 0

@@ -32,7 +32,8 @@ from mpi4py import MPI
 import fenics_kl
 from fenics_kl import references
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+#: the shipped scenes, beside this folder (as a notebook: the folder it was opened in)
+SCENES = Path(globals().get("__file__", "demo")).resolve().parent.parent / "scenes"
 comm = MPI.COMM_WORLD
 
 

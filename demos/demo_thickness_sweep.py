@@ -38,7 +38,8 @@ import numpy as np
 import fenics_kl
 from fenics_kl import references
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+#: the shipped scenes, beside this folder (as a notebook: the folder it was opened in)
+SCENES = Path(globals().get("__file__", "demo")).resolve().parent.parent / "scenes"
 #: where the figure goes: $FENICS_KL_DEMO_OUT, else the current directory
 OUT = Path(os.environ.get("FENICS_KL_DEMO_OUT", "."))
 
