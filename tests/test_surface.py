@@ -25,7 +25,7 @@ D = E * THICKNESS**3 / (12 * (1 - NU**2))
 
 
 def scene(geometry, boundary=None, degree=2, elements=4, effects=None, pressure=1.0,
-          loads=None, rho=None, material=None, analysis="static"):
+          loads=None, rho=None, material=None, analysis="static", quadrature=None):
     """A validated surface scene (the same parser as the scene files)."""
     properties = material or {"E": E, "nu": NU, "thickness": THICKNESS}
     if rho is not None:
@@ -33,7 +33,8 @@ def scene(geometry, boundary=None, degree=2, elements=4, effects=None, pressure=
     data = {
         "scene": {"name": "test", "model": "surface", "analysis": analysis},
         "geometry": geometry,
-        "mesh": {"elements": elements, "degree": degree},
+        "mesh": {"elements": elements, "degree": degree,
+                 **({"quadrature_degree": quadrature} if quadrature else {})},
         "material": properties,
         "effects": effects or {},
         "boundary": boundary or {},
@@ -267,9 +268,10 @@ def test_enclosed_volume_variation_is_normal_flux():
 
     Exact for the discrete fields (the cell-boundary terms of the integration by parts cancel
     between neighbours and vanish on the fixed edge; quadrature degree 4 integrates the
-    degree-4 polynomials exactly for P2), so asserted to round-off.
+    degree-4 polynomials exactly for P2: degree 4 asked for, above the default 2p - 2), so
+    asserted to round-off.
     """
-    model = build_model(scene(CAP))
+    model = build_model(scene(CAP, quadrature=4))
     disc = model.disc
     w = fem.Function(disc.V)
     w.interpolate(lambda p: np.vstack([np.sin(p[1]), p[0] * p[2], 0.36 - p[0] ** 2 - p[1] ** 2]))

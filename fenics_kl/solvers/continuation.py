@@ -443,6 +443,7 @@ class Continuation:
         self._chord: tuple[PETSc.Vec, float] | None = None  # see ContinuationSettings.chord
         self._fnorms: list[float] = []  # residual norms of the corrector being solved
         self._refreshes = 0  # tangents refreshed (Newton steps) in the corrector being solved
+        self._newton_only = False  # the corrector being solved uses Newton steps only
 
     # -- linear algebra ---------------------------------------------------------------
     def _normalise(self, t_u: PETSc.Vec, t_l: float) -> tuple[PETSc.Vec, float]:
@@ -525,7 +526,10 @@ class Continuation:
         def jacobian(snes, y, J, P):
             x, load = system.split(y)
             it, norms = snes.getIterationNumber(), self._fnorms
-            if it == 0 and self._chord is not None:
+            if self._newton_only:
+                system.linearise(x, load)
+                self._refreshes += 1
+            elif it == 0 and self._chord is not None:
                 # the predictor's first correction with the tangent of the point it left,
                 # factorised already (for its tangent and inertia): a chord step, unless it
                 # comes out larger than CHORD_STEP_MAX of the step (next to a nearly singular
@@ -591,20 +595,29 @@ class Continuation:
         self, constraint: _Constraint, x: PETSc.Vec, load: float, base: PathPoint | None = None,
         ds: float = 0.0,
     ) -> tuple[bool, int, PETSc.Vec, float, str]:
-        """SNES on the augmented system from the guess ``(x, load)``."""
-        self._constraint = constraint
-        self._chord = (base.x, base.load) if self.settings.chord and base is not None else None
-        self._step = ds
-        self._fnorms = []
-        self._refreshes = 0
-        system = self.system
-        y = system.y.duplicate()
-        system.join(x, load, y)
-        try:
-            self._snes.solve(None, y)
-        except PETSc.Error as error:  # e.g. a MUMPS failure in the factorisation
-            return False, self._snes.getIterationNumber(), x, load, f"PETSc error {error}"
-        reason = self._snes.getConvergedReason()
+        """SNES on the augmented system from the guess ``(x, load)``. A corrector that ran
+        out of iterations with chord steps (``chord``, ``chord_contraction``) is solved again
+        from the same guess by Newton's method before it counts as failed."""
+        s = self.settings
+        newton_only = base is None and s.chord_contraction is None
+        while True:
+            self._constraint = constraint
+            self._chord = (base.x, base.load) if s.chord and base is not None else None
+            self._step = ds
+            self._fnorms = []
+            self._refreshes = 0
+            self._newton_only = newton_only
+            system = self.system
+            y = system.y.duplicate()
+            system.join(x, load, y)
+            try:
+                self._snes.solve(None, y)
+            except PETSc.Error as error:  # e.g. a MUMPS failure in the factorisation
+                return False, self._snes.getIterationNumber(), x, load, f"PETSc error {error}"
+            reason = self._snes.getConvergedReason()
+            if newton_only or reason != PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT:
+                break
+            newton_only, base = True, None  # the retry: Newton from the predictor
         x_new, load_new = system.split(y)
         return (
             reason > 0,
