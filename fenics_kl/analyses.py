@@ -116,6 +116,7 @@ class Run:
             columns += [f"omega2_n{n}" for n in range(self.harmonics + 1)]
         self.writer = ResultsWriter(out, comm, columns, keep=resume)
         self.fields = None
+        self.formats = None  # writers of [output] formats other than vtx (output/formats.py)
         self._last = None  # (state, load) last recorded, for the final pictures
         self.meridian = None
         if scene.model == "axisymmetric" and scene.output["plots"] and out is not None:
@@ -153,7 +154,8 @@ class Run:
         """ParaView fields; a resumed run writes its steps into files of its own."""
         from dolfinx import common
 
-        if self.out is None or not (self.scene.output["fields"] and common.has_adios2):
+        if self.out is None or not (self.scene.output["fields"] and common.has_adios2
+                                    and "vtx" in self.scene.output["formats"]):
             return None
         from fenics_kl.output.fields import FieldWriter
 
@@ -161,6 +163,15 @@ class Run:
         return FieldWriter(self.comm, self.out, self.model,
                            self.scene.effects["geometric_nonlinearity"],
                            modes=self.frequencies, suffix=suffix)
+
+    def _format_writers(self) -> list:
+        """Writers of ``[output] formats`` besides vtx (XDMF, VTU, revolved meridian)."""
+        formats = [f for f in self.scene.output["formats"] if f != "vtx"]
+        if self.out is None or not self.scene.output["fields"] or not formats:
+            return []
+        from fenics_kl.output.formats import format_writers
+
+        return format_writers(self.comm, self.out, self.model, formats)
 
     def probe_values(self) -> dict[str, float]:
         return {p.name: p.value(self.model.u) for p in self.model.probes}
@@ -201,6 +212,10 @@ class Run:
         if self.fields:
             self.problem.set_state(x, load)
             self.fields.write(float(step), modes)
+        if self.formats is None:
+            self.formats = self._format_writers()
+        for writer in self.formats:
+            writer.write(load)
         if self.meridian:
             self.meridian.write(f"step {step}", step, load)
             if modes is not None and self.scene.analysis == "modal":
@@ -276,6 +291,8 @@ class Run:
         self.writer.close()
         if self.fields:
             self.fields.close()
+        for writer in self.formats or []:
+            writer.close()
         if self.meridian:
             self.meridian.close()
         if self.out is None:

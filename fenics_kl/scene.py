@@ -145,7 +145,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "harmonics": Key(int, None, minimum=0, help="harmonic check of n = 0..N along a path"),
     },
     "output": {
-        "fields": Key(bool, True, help="ParaView (VTX) fields along the path"),
+        "fields": Key(bool, True, help="ParaView fields along the path"),
+        "formats": Key(list, ["vtx"], choices=("vtx", "xdmf", "vtu", "revolved"),
+                       help="field formats: vtx; xdmf (both models), vtu (surface), "
+                            "revolved (axisymmetric)"),
         "plots": Key(bool, True),
         "profiles": Key(int, 6, minimum=1,
                         help="axisymmetric: states drawn in meridian-profiles.png"),
@@ -249,6 +252,10 @@ def _check(where: str, key: str, value: Any, spec: Key) -> Any:
             raise SceneError(f"{where}{key}: expected a list, got {value!r}")
         if spec.length is not None and len(value) != spec.length:
             raise SceneError(f"{where}{key}: expected a list of {spec.length} numbers")
+        bad = [v for v in value if spec.choices is not None and v not in spec.choices]
+        if bad:
+            raise SceneError(f"{where}{key}: {bad[0]!r} is not allowed; expected a list of "
+                             + ", ".join(repr(c) for c in spec.choices))
         return value
     kinds = spec.kind if isinstance(spec.kind, tuple) else (spec.kind,)
     if isinstance(value, bool) and bool not in kinds:
@@ -390,6 +397,10 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
         raise SceneError(f"{prefix}material.rho: required when frequencies are computed")
     if stability["harmonics"] is not None:
         _check_harmonics(f"{prefix}stability.harmonics", model, analysis, boundary, loads)
+    only = {"vtu": "surface", "revolved": "axisymmetric"}
+    for fmt in tables["output"]["formats"]:
+        if only.get(fmt, model) != model:
+            raise SceneError(f"{prefix}output.formats: {fmt!r} needs model = {only[fmt]!r}")
     if tables["path"]["stop_at_limit"] and not stability["inertia"]:
         raise SceneError(f"{prefix}path.stop_at_limit: needs stability.inertia = true")
     stop_probe = tables["path"]["stop_probe"]

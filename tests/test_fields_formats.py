@@ -1,0 +1,134 @@
+"""``[output] formats``: fields that meshio (hence ParaView, VisIt) reads, checked against the
+run's own recorded values and, for the meridian in its real geometry, against the closed-form
+meridian of the spherical cap."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+from conftest import SCENES
+
+from fenics_kl import api
+from fenics_kl.output.formats import SEGMENTS
+from fenics_kl.scene import SceneError, parse_scene
+
+
+def scene_data(name: str, **tables) -> dict:
+    data = tomllib.loads((SCENES / f"{name}.toml").read_text())
+    for table, values in tables.items():
+        data.setdefault(table, {}).update(values)
+    return data
+
+
+def xdmf_times(path: Path) -> list[float]:
+    """The Time values of an XDMF temporal collection, in file order."""
+    return [float(t.get("Value")) for t in ET.parse(path).getroot().iter("Time")]
+
+
+def last_data(path: Path) -> tuple[np.ndarray, np.ndarray, float]:
+    """Points, the last state's ``displacement`` and its time, through meshio."""
+    with meshio.xdmf.TimeSeriesReader(str(path)) as reader:
+        points, _ = reader.read_points_cells()
+        for k in range(reader.num_steps):
+            t, point_data, _ = reader.read_data(k)
+    return points, point_data["displacement"], t
+
+
+@pytest.fixture(scope="module")
+def cap_run(tmp_path_factory):
+    """cap-lambda5, three path steps, no frequencies: meridian.xdmf and revolved.xdmf."""
+    out = tmp_path_factory.mktemp("cap")
+    data = scene_data("cap-lambda5", path={"max_steps": 3}, stability={"frequencies": 0},
+                      output={"plots": False, "formats": ["xdmf", "revolved"]})
+    return api.run(data, out), data
+
+
+def cap_meridian(data: dict, r: np.ndarray) -> np.ndarray:
+    """z(r) of the scene's spherical cap: r = R sin(phi), z = R cos(phi) - R cos(alpha)
+    (edge at z = 0, apex at the rise), alpha = asin(a / R)."""
+    R, a = data["geometry"]["R"], data["geometry"]["a"]
+    alpha = math.asin(a / R)
+    phi = np.arcsin(np.clip(r / R, 0.0, 1.0))
+    return R * np.cos(phi) - R * math.cos(alpha)
+
+
+def test_meridian_xdmf_is_the_meridian_in_r_z_with_the_final_displacement(cap_run):
+    result, data = cap_run
+    path = result.out / "meridian.xdmf"
+    points, u, t = last_data(path)
+    assert points.shape[1] == 2
+    # every node on the closed-form meridian r = R sin(phi), z = R cos(phi) - R cos(alpha)
+    R = data["geometry"]["R"]
+    assert np.allclose(points[:, 1], cap_meridian(data, points[:, 0]), rtol=0, atol=1e-12 * R)
+    assert points[:, 0].min() == pytest.approx(0.0, abs=1e-14)
+    assert points[:, 0].max() == pytest.approx(data["geometry"]["a"], rel=1e-12)
+    # times: the recorded loads; the apex displacement: the probe w_apex = -u_z(0)
+    assert xdmf_times(path) == pytest.approx(list(result.path["load"]), rel=1e-14)
+    assert t == pytest.approx(result.path["load"][-1], rel=1e-14)
+    apex = np.argmin(points[:, 0])
+    assert -u[apex, 1] == pytest.approx(result.path["w_apex"][-1], abs=1e-10)
+    assert u[apex, 0] == pytest.approx(0.0, abs=1e-12)  # the axis stays on the axis
+
+
+def test_revolved_xdmf_is_a_surface_of_revolution_with_the_rotated_displacement(cap_run):
+    result, data = cap_run
+    points, u, _ = last_data(result.out / "revolved.xdmf")
+    planar, u_rz, _ = last_data(result.out / "meridian.xdmf")
+    n = len(planar)
+    assert points.shape == (SEGMENTS * n, 3)
+    theta = np.repeat(np.arange(SEGMENTS) * 2 * np.pi / SEGMENTS, n)
+    r = np.hypot(points[:, 0], points[:, 1])
+    assert np.allclose(r, np.tile(planar[:, 0], SEGMENTS), rtol=0, atol=1e-14)
+    assert np.allclose(points[:, 2], cap_meridian(data, r), rtol=0, atol=1e-12)
+    # the displacement (u_r e_r(theta) + u_z e_z): radial part along e_r, hoop part zero
+    ur, uz = np.tile(u_rz[:, 0], SEGMENTS), np.tile(u_rz[:, 1], SEGMENTS)
+    assert np.allclose(u[:, 0], ur * np.cos(theta), rtol=0, atol=1e-15)
+    assert np.allclose(u[:, 1], ur * np.sin(theta), rtol=0, atol=1e-15)
+    assert np.array_equal(u[:, 2], uz)
+    mesh = meshio.read(result.out / "revolved.xdmf")
+    assert mesh.cells_dict["quad"].shape == (SEGMENTS * (n - 1), 4)
+
+
+def test_surface_xdmf_and_vtu_hold_the_displacement_at_the_recorded_loads(tmp_path):
+    loads = [45.0, 90.0]
+    data = scene_data("scordelis-lo", mesh={"elements": 4},
+                      solver={"load_steps": loads},
+                      output={"fields": True, "formats": ["xdmf", "vtu"]})
+    result = api.run(data, tmp_path)
+    assert result.converged
+    path = tmp_path / "fields.xdmf"
+    assert xdmf_times(path) == pytest.approx(list(result.path["load"]), rel=1e-14)
+    assert list(result.path["load"]) == pytest.approx(loads, rel=1e-14)
+    points, u, t = last_data(path)
+    assert t == pytest.approx(loads[-1], rel=1e-14)
+    # the probe point (a mesh vertex: the free edge's end on the symmetry plane)
+    probe = np.asarray(data["probes"]["uz_free_edge_mid"]["point"])
+    k = np.argmin(np.linalg.norm(points - probe, axis=1))
+    assert np.linalg.norm(points[k] - probe) < 1e-9 * data["geometry"]["R"]
+    assert -u[k, 2] == pytest.approx(result.path["uz_free_edge_mid"][-1], abs=1e-10)
+    # the VTU of each state (higher-order Lagrange cells) through meshio too
+    pvd = ET.parse(tmp_path / "fields.pvd").getroot()
+    datasets = list(pvd.iter("DataSet"))
+    assert [float(d.get("timestep")) for d in datasets] == pytest.approx(loads, rel=1e-14)
+    vtu = meshio.read(tmp_path / datasets[-1].get("file"))
+    k = np.argmin(np.linalg.norm(vtu.points - probe, axis=1))
+    assert np.linalg.norm(vtu.points[k] - probe) < 1e-9 * data["geometry"]["R"]
+    assert -vtu.point_data["displacement"][k, 2] == pytest.approx(
+        result.path["uz_free_edge_mid"][-1], abs=1e-10)
+
+
+@pytest.mark.parametrize(("name", "formats", "message"), [
+    ("cap-lambda5", ["xdmf", "gif"], "'gif' is not allowed"),
+    ("cap-lambda5", ["vtu"], "'vtu' needs model = 'surface'"),
+    ("scordelis-lo", ["revolved"], "'revolved' needs model = 'axisymmetric'"),
+])
+def test_bad_formats_are_refused_naming_the_key(name, formats, message):
+    with pytest.raises(SceneError, match="output.formats") as error:
+        parse_scene(scene_data(name, output={"formats": formats}), f"{name}.toml")
+    assert message in str(error.value)
