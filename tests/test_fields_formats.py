@@ -31,12 +31,15 @@ def xdmf_times(path: Path) -> list[float]:
     return [float(t.get("Value")) for t in ET.parse(path).getroot().iter("Time")]
 
 
-def last_data(path: Path) -> tuple[np.ndarray, np.ndarray, float]:
-    """Points, the last state's ``displacement`` and its time, through meshio."""
+def last_data(path: Path, cells: bool = False):
+    """Points, the last state's ``displacement`` and its time (and the cells), through
+    meshio's XDMF time-series reader."""
     with meshio.xdmf.TimeSeriesReader(str(path)) as reader:
-        points, _ = reader.read_points_cells()
+        points, blocks = reader.read_points_cells()
         for k in range(reader.num_steps):
             t, point_data, _ = reader.read_data(k)
+    if cells:
+        return points, point_data["displacement"], t, {b.type: b.data for b in blocks}
     return points, point_data["displacement"], t
 
 
@@ -78,7 +81,7 @@ def test_meridian_xdmf_is_the_meridian_in_r_z_with_the_final_displacement(cap_ru
 
 def test_revolved_xdmf_is_a_surface_of_revolution_with_the_rotated_displacement(cap_run):
     result, data = cap_run
-    points, u, _ = last_data(result.out / "revolved.xdmf")
+    points, u, _, cells = last_data(result.out / "revolved.xdmf", cells=True)
     planar, u_rz, _ = last_data(result.out / "meridian.xdmf")
     n = len(planar)
     assert points.shape == (SEGMENTS * n, 3)
@@ -91,8 +94,7 @@ def test_revolved_xdmf_is_a_surface_of_revolution_with_the_rotated_displacement(
     assert np.allclose(u[:, 0], ur * np.cos(theta), rtol=0, atol=1e-15)
     assert np.allclose(u[:, 1], ur * np.sin(theta), rtol=0, atol=1e-15)
     assert np.array_equal(u[:, 2], uz)
-    mesh = meshio.read(result.out / "revolved.xdmf")
-    assert mesh.cells_dict["quad"].shape == (SEGMENTS * (n - 1), 4)
+    assert cells["quad"].shape == (SEGMENTS * (n - 1), 4)
 
 
 def test_surface_xdmf_and_vtu_hold_the_displacement_at_the_recorded_loads(tmp_path):
@@ -129,6 +131,6 @@ def test_surface_xdmf_and_vtu_hold_the_displacement_at_the_recorded_loads(tmp_pa
     ("scordelis-lo", ["revolved"], "'revolved' needs model = 'axisymmetric'"),
 ])
 def test_bad_formats_are_refused_naming_the_key(name, formats, message):
-    with pytest.raises(SceneError, match="output.formats") as error:
+    with pytest.raises(SceneError, match=r"output\.formats") as error:
         parse_scene(scene_data(name, output={"formats": formats}), f"{name}.toml")
     assert message in str(error.value)

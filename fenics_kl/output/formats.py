@@ -12,7 +12,8 @@
   displacement's degree split into ``p`` segments) and the point data ``displacement`` is
   ``(u_r, u_z)`` there. ``revolved``: ``DIR/revolved.xdmf``, the same nodes swept about the
   axis into :data:`SEGMENTS` quadrilateral rows, displacement ``(u_r cos t, u_r sin t, u_z)``
-  (torsionless axisymmetric deformation, seed 10.3). Written with ``meshio`` on rank 0.
+  (torsionless axisymmetric deformation, seed 10.3). Written with ``meshio`` on one rank,
+  data inline (XML), the file rewritten complete at every state.
 """
 
 from __future__ import annotations
@@ -104,9 +105,11 @@ class MeridianXdmfWriter:
 
     @staticmethod
     def _open(meshio, path: Path, points, cells):
-        writer = meshio.xdmf.TimeSeriesWriter(str(path))
-        writer.__enter__()
+        # inline XML data: no HDF5 file (meshio would put it in the working directory, by
+        # the file's stem), and the whole file can be rewritten at every state
+        writer = meshio.xdmf.TimeSeriesWriter(str(path), data_format="XML")
         writer.write_points_cells(points, cells)
+        writer.__exit__(None, None, None)
         return writer
 
     @staticmethod
@@ -122,11 +125,9 @@ class MeridianXdmfWriter:
         _, _, u = meridian_nodes(self.model)
         for writer, values in self.writers:
             writer.write_data(float(load), point_data={"displacement": values(u)})
-            writer.h5_file.flush()
+            writer.__exit__(None, None, None)  # the XDMF file rewritten, complete
 
     def close(self) -> None:
-        for writer, _ in self.writers:
-            writer.__exit__(None, None, None)
         self.writers = []
 
 
