@@ -74,6 +74,7 @@ def test_meridian_xdmf_is_the_meridian_in_r_z_with_the_final_displacement(cap_ru
     # times: the recorded loads; the apex displacement: the probe w_apex = -u_z(0)
     assert xdmf_times(path) == pytest.approx(list(result.path["load"]), rel=1e-14)
     assert t == pytest.approx(result.path["load"][-1], rel=1e-14)
+    assert result.path["w_apex"][-1] > 1e-4 * data["geometry"]["a"]  # a real deflection
     apex = np.argmin(points[:, 0])
     assert -u[apex, 1] == pytest.approx(result.path["w_apex"][-1], abs=1e-10)
     assert u[apex, 0] == pytest.approx(0.0, abs=1e-12)  # the axis stays on the axis
@@ -110,19 +111,28 @@ def test_surface_xdmf_and_vtu_hold_the_displacement_at_the_recorded_loads(tmp_pa
     points, u, t = last_data(path)
     assert t == pytest.approx(loads[-1], rel=1e-14)
     # the probe point (a mesh vertex: the free edge's end on the symmetry plane)
+    assert result.path["uz_free_edge_mid"][-1] > 0.1  # a real deflection (reference 0.3006)
     probe = np.asarray(data["probes"]["uz_free_edge_mid"]["point"])
     k = np.argmin(np.linalg.norm(points - probe, axis=1))
     assert np.linalg.norm(points[k] - probe) < 1e-9 * data["geometry"]["R"]
     assert -u[k, 2] == pytest.approx(result.path["uz_free_edge_mid"][-1], abs=1e-10)
-    # the VTU of each state (higher-order Lagrange cells) through meshio too
+    # the VTU of each state: VTK 2.2 Lagrange cells, which ParaView reads and meshio 5.3 does
+    # not, so its ascii arrays are read here as XML
     pvd = ET.parse(tmp_path / "fields.pvd").getroot()
     datasets = list(pvd.iter("DataSet"))
     assert [float(d.get("timestep")) for d in datasets] == pytest.approx(loads, rel=1e-14)
-    vtu = meshio.read(tmp_path / datasets[-1].get("file"))
-    k = np.argmin(np.linalg.norm(vtu.points - probe, axis=1))
-    assert np.linalg.norm(vtu.points[k] - probe) < 1e-9 * data["geometry"]["R"]
-    assert -vtu.point_data["displacement"][k, 2] == pytest.approx(
-        result.path["uz_free_edge_mid"][-1], abs=1e-10)
+    pieces = ET.parse(tmp_path / datasets[-1].get("file")).getroot().iter("Piece")
+    vtu = ET.parse(tmp_path / next(pieces).get("Source")).getroot()  # one rank: one piece
+    arrays = {a.get("Name"): np.array(a.text.split(), dtype=float)
+              for a in vtu.iter("DataArray")}
+    nodes = arrays[None].reshape(-1, 3)  # the Points array has no name
+    u_p = arrays["displacement"].reshape(-1, 3)
+    # P2 (the scene's degree): vertices and edge midpoints, 69 = VTK_LAGRANGE_TRIANGLE
+    assert set(arrays["types"]) == {69.0}
+    assert len(nodes) > len(points)
+    k = np.argmin(np.linalg.norm(nodes - probe, axis=1))
+    assert np.linalg.norm(nodes[k] - probe) < 1e-9 * data["geometry"]["R"]
+    assert -u_p[k, 2] == pytest.approx(result.path["uz_free_edge_mid"][-1], abs=1e-10)
 
 
 @pytest.mark.parametrize(("name", "formats", "message"), [
