@@ -43,10 +43,15 @@ def describe(scene: Scene) -> str:
 def outputs(scene: Scene) -> list[str]:
     """The files a run of ``scene`` writes (``docs/scenes.md``, Results)."""
     files = ["summary.json", "path.csv", "run.log"]
-    if scene.output["fields"]:
+    formats = scene.output["formats"]
+    if scene.output["fields"] and "vtx" in formats:
         modes = " + modes" if needs_mass(scene) else ""
         files.append(f"fields.bp (displacement{modes}), resultants.bp (strains, N, M: "
                      "one compiled expression)")
+    if scene.output["fields"]:
+        named = {"xdmf": "meridian.xdmf" if scene.model == "axisymmetric" else "fields.xdmf",
+                 "vtu": "fields.pvd", "revolved": "revolved.xdmf"}
+        files += [f"{named[f]} (displacement, time = load)" for f in formats if f in named]
     if scene.output["plots"]:
         files.append("pictures")
         if scene.model == "axisymmetric":
