@@ -164,14 +164,16 @@ class Run:
                            self.scene.effects["geometric_nonlinearity"],
                            modes=self.frequencies, suffix=suffix)
 
-    def _format_writers(self) -> list:
-        """Writers of ``[output] formats`` besides vtx (XDMF, VTU, revolved meridian)."""
+    def _format_writers(self, first_step: int) -> list:
+        """Writers of ``[output] formats`` besides vtx (XDMF, VTU, revolved meridian); a
+        resumed run writes its steps into files of its own."""
         formats = [f for f in self.scene.output["formats"] if f != "vtx"]
         if self.out is None or not self.scene.output["fields"] or not formats:
             return []
         from fenics_kl.output.formats import format_writers
 
-        return format_writers(self.comm, self.out, self.model, formats)
+        suffix = f"-from-step-{first_step}" if self.resume and first_step > 0 else ""
+        return format_writers(self.comm, self.out, self.model, formats, suffix)
 
     def probe_values(self) -> dict[str, float]:
         return {p.name: p.value(self.model.u) for p in self.model.probes}
@@ -213,7 +215,7 @@ class Run:
             self.problem.set_state(x, load)
             self.fields.write(float(step), modes)
         if self.formats is None:
-            self.formats = self._format_writers()
+            self.formats = self._format_writers(step)
         for writer in self.formats:
             writer.write(load)
         if self.meridian:

@@ -13,7 +13,7 @@
   ``(u_r, u_z)`` there. ``revolved``: ``DIR/revolved.xdmf``, the same nodes swept about the
   axis into :data:`SEGMENTS` quadrilateral rows, displacement ``(u_r cos t, u_r sin t, u_z)``
   (torsionless axisymmetric deformation, seed 10.3). Written with ``meshio`` on one rank,
-  data inline (XML), the file rewritten complete at every state.
+  data inline (XML), the file rewritten complete at every state (gathered on rank 0).
 """
 
 from __future__ import annotations
@@ -32,12 +32,12 @@ FORMATS = ("vtx", "xdmf", "vtu", "revolved")
 class SurfaceXdmfWriter:
     """``DIR/fields.xdmf``: the displacement in P1 at every recorded load."""
 
-    def __init__(self, comm, out: Path, model):
+    def __init__(self, comm, out: Path, model, suffix: str = ""):
         msh = model.u.function_space.mesh
         self.u = model.u
         self.p1 = fem.Function(fem.functionspace(msh, ("Lagrange", 1, (msh.geometry.dim,))),
                                name="displacement")
-        self.file = io.XDMFFile(comm, str(Path(out) / "fields.xdmf"), "w")
+        self.file = io.XDMFFile(comm, str(Path(out) / f"fields{suffix}.xdmf"), "w")
         self.file.write_mesh(msh)
 
     def write(self, load: float) -> None:
@@ -51,10 +51,10 @@ class SurfaceXdmfWriter:
 class SurfaceVtuWriter:
     """``DIR/fields.pvd``: the displacement in its own Lagrange degree at every load."""
 
-    def __init__(self, comm, out: Path, model):
+    def __init__(self, comm, out: Path, model, suffix: str = ""):
         self.u = model.u
         self.u.name = "displacement"
-        self.file = io.VTKFile(comm, str(Path(out) / "fields.pvd"), "w")
+        self.file = io.VTKFile(comm, str(Path(out) / f"fields{suffix}.pvd"), "w")
 
     def write(self, load: float) -> None:
         self.file.write_function(self.u, float(load))
@@ -63,32 +63,37 @@ class SurfaceVtuWriter:
         self.file.close()
 
 
-def meridian_nodes(model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Owned-and-ghost Lagrange nodes of the meridian model in meridian order (rank-local):
-    ``xi``, the reference ``(R, Z)`` and the displacement ``(u_r, u_z)``, both ``(n, 2)``."""
+def meridian_nodes(model) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The Lagrange nodes of the meridian model in meridian order, gathered on rank 0 (None
+    elsewhere): ``xi``, the reference ``(R, Z)`` and the displacement ``(u_r, u_z)``."""
     V = model.u.function_space
-    xi = V.tabulate_dof_coordinates()[:, 0]
-    order = np.argsort(xi, kind="stable")
-    X = model.disc.X.x.array.reshape(-1, 2)[order]
-    u = model.u.x.array.reshape(-1, 2)[order]
-    return xi[order], X, u
+    local = (V.tabulate_dof_coordinates()[:, 0], model.disc.X.x.array.reshape(-1, 2),
+             model.u.x.array.reshape(-1, 2))
+    gathered = V.mesh.comm.gather(local, root=0)
+    if gathered is None:
+        return None
+    xi, X, u = (np.concatenate([g[k] for g in gathered]) for k in range(3))
+    _, first = np.unique(xi, return_index=True)  # sorted; a node shared by ranks once
+    return xi[first], X[first], u[first]
 
 
 class MeridianXdmfWriter:
-    """``DIR/meridian.xdmf`` (and ``revolved``: ``DIR/revolved.xdmf``) with meshio (one rank)."""
+    """``DIR/meridian.xdmf`` (and ``revolved``: ``DIR/revolved.xdmf``) with meshio on rank 0."""
 
-    def __init__(self, comm, out: Path, model, meridian: bool = True, revolved: bool = False):
+    def __init__(self, comm, out: Path, model, meridian: bool = True, revolved: bool = False,
+                 suffix: str = ""):
         import meshio
 
-        if comm.size > 1:
-            raise RuntimeError("[output] formats xdmf/revolved on the meridian model: one rank")
         self.model = model
-        _, X, _ = meridian_nodes(model)
-        n = len(X)
         self.writers = []
+        nodes = meridian_nodes(model)
+        if nodes is None:  # not rank 0
+            return
+        _, X, _ = nodes
+        n = len(X)
         if meridian:
             cells = [("line", np.column_stack([np.arange(n - 1), np.arange(1, n)]))]
-            self.writers.append((self._open(meshio, out / "meridian.xdmf", X, cells),
+            self.writers.append((self._open(meshio, out / f"meridian{suffix}.xdmf", X, cells),
                                  self._planar))
         if revolved:
             t = np.linspace(0.0, 2 * np.pi, SEGMENTS, endpoint=False)
@@ -100,7 +105,7 @@ class MeridianXdmfWriter:
             k1 = np.roll(np.arange(SEGMENTS), -1)[:, None] * n
             j = np.arange(n - 1)[None, :]
             quads = np.stack([k + j, k + j + 1, k1 + j + 1, k1 + j], axis=-1).reshape(-1, 4)
-            self.writers.append((self._open(meshio, out / "revolved.xdmf", points,
+            self.writers.append((self._open(meshio, out / f"revolved{suffix}.xdmf", points,
                                             [("quad", quads)]), self._swept))
 
     @staticmethod
@@ -122,7 +127,10 @@ class MeridianXdmfWriter:
                                 np.tile(u[:, 1], SEGMENTS)])
 
     def write(self, load: float) -> None:
-        _, _, u = meridian_nodes(self.model)
+        nodes = meridian_nodes(self.model)
+        if nodes is None:
+            return
+        u = nodes[2]
         for writer, values in self.writers:
             writer.write_data(float(load), point_data={"displacement": values(u)})
             writer.__exit__(None, None, None)  # the XDMF file rewritten, complete
@@ -131,17 +139,18 @@ class MeridianXdmfWriter:
         self.writers = []
 
 
-def format_writers(comm, out: Path, model, formats: list[str]) -> list:
-    """The writers of ``formats`` (besides ``vtx``) for this model."""
+def format_writers(comm, out: Path, model, formats: list[str], suffix: str = "") -> list:
+    """The writers of ``formats`` (besides ``vtx``) for this model (``suffix``: a resumed
+    run's own files, as the VTX ones)."""
     out = Path(out)
     writers = []
     if model.disc.mesh.topology.dim == 1:
         if "xdmf" in formats or "revolved" in formats:
             writers.append(MeridianXdmfWriter(comm, out, model, meridian="xdmf" in formats,
-                                              revolved="revolved" in formats))
+                                              revolved="revolved" in formats, suffix=suffix))
         return writers
     if "xdmf" in formats:
-        writers.append(SurfaceXdmfWriter(comm, out, model))
+        writers.append(SurfaceXdmfWriter(comm, out, model, suffix))
     if "vtu" in formats:
-        writers.append(SurfaceVtuWriter(comm, out, model))
+        writers.append(SurfaceVtuWriter(comm, out, model, suffix))
     return writers
