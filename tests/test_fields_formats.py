@@ -12,9 +12,10 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
-from conftest import SCENES
+from conftest import SCENES, fenics_kl
 
 from fenics_kl import api
+from fenics_kl.cli import INCOMPLETE
 from fenics_kl.output.formats import SEGMENTS
 from fenics_kl.scene import SceneError, parse_scene
 
@@ -133,6 +134,25 @@ def test_surface_xdmf_and_vtu_hold_the_displacement_at_the_recorded_loads(tmp_pa
     k = np.argmin(np.linalg.norm(nodes - probe, axis=1))
     assert np.linalg.norm(nodes[k] - probe) < 1e-9 * data["geometry"]["R"]
     assert -u_p[k, 2] == pytest.approx(result.path["uz_free_edge_mid"][-1], abs=1e-10)
+
+
+@pytest.mark.mpi
+def test_meridian_files_are_the_same_on_two_ranks(cap_run, tmp_path):
+    """The nodes gathered on rank 0 (shared ones once): the same points, times and
+    displacement (to solver tolerance) as the serial run."""
+    serial, _ = cap_run
+    values = ["path.max_steps=3", "stability.frequencies=0", "output.plots=false",
+              'output.formats=["xdmf", "revolved"]']
+    result = fenics_kl("run", str(SCENES / "cap-lambda5.toml"), "--out", str(tmp_path / "p"),
+                       "-q", *(a for v in values for a in ("--set", v)), ranks=2, check=False)
+    assert result.returncode == INCOMPLETE, result.stderr  # max_steps before the stop probe
+    for name in ("meridian.xdmf", "revolved.xdmf"):
+        points, u, _ = last_data(serial.out / name)
+        points2, u2, _ = last_data(tmp_path / "p" / name)
+        assert np.array_equal(points2, points)
+        assert xdmf_times(tmp_path / "p" / name) == pytest.approx(xdmf_times(serial.out / name),
+                                                                  rel=1e-8)
+        assert np.allclose(u2, u, rtol=0, atol=1e-8 * np.abs(u).max())
 
 
 @pytest.mark.parametrize(("name", "formats", "message"), [
