@@ -50,7 +50,17 @@ def cap_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("cap")
     data = scene_data("cap-lambda5", path={"max_steps": 3}, stability={"frequencies": 0},
                       output={"plots": False, "formats": ["xdmf", "revolved"]})
-    return api.run(data, out), data
+    seen = []  # states readable in meridian.xdmf while the run goes on (a killed run's)
+
+    def on_point(point: api.Point) -> None:
+        points, u, t = last_data(out / "meridian.xdmf")
+        seen.append((len(xdmf_times(out / "meridian.xdmf")), t, u[np.argmin(points[:, 0]), 1]))
+        assert t == point.load and -u[np.argmin(points[:, 0]), 1] == pytest.approx(
+            point.values["w_apex"], abs=1e-10)
+
+    result = api.run(data, out, on_point=on_point)
+    assert [n for n, _, _ in seen] == list(range(1, len(result.path["load"]) + 1))
+    return result, data
 
 
 def cap_meridian(data: dict, r: np.ndarray) -> np.ndarray:

@@ -13,11 +13,12 @@
   ``(u_r, u_z)`` there. ``revolved``: ``DIR/revolved.xdmf``, the same nodes swept about the
   axis into :data:`SEGMENTS` quadrilateral rows, displacement ``(u_r cos t, u_r sin t, u_z)``
   (torsionless axisymmetric deformation, seed 10.3). Written with ``meshio`` on one rank,
-  data inline (XML), the file rewritten complete at every state (gathered on rank 0).
+  data in ``.h5`` files beside them, both complete after every state (gathered on rank 0).
 """
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -110,12 +111,21 @@ class MeridianXdmfWriter:
 
     @staticmethod
     def _open(meshio, path: Path, points, cells):
-        # inline XML data: no HDF5 file (meshio would put it in the working directory, by
-        # the file's stem), and the whole file can be rewritten at every state
-        writer = meshio.xdmf.TimeSeriesWriter(str(path), data_format="XML")
+        import h5py
+
+        # meshio's own __enter__ would put the HDF5 file in the working directory (by the
+        # file's stem): open it next to the XDMF file, the name its references carry
+        writer = meshio.xdmf.TimeSeriesWriter(str(path))
+        writer.h5_filename = str(path.with_suffix(".h5"))
+        writer.h5_file = h5py.File(writer.h5_filename, "w")
         writer.write_points_cells(points, cells)
-        writer.__exit__(None, None, None)
         return writer
+
+    @staticmethod
+    def _save(writer) -> None:
+        """The XML (a few lines per state) rewritten, the HDF5 data flushed: complete files."""
+        writer.h5_file.flush()
+        ET.ElementTree(writer.xdmf_file).write(writer.filename, xml_declaration=True)
 
     @staticmethod
     def _planar(u: np.ndarray) -> np.ndarray:
@@ -133,9 +143,11 @@ class MeridianXdmfWriter:
         u = nodes[2]
         for writer, values in self.writers:
             writer.write_data(float(load), point_data={"displacement": values(u)})
-            writer.__exit__(None, None, None)  # the XDMF file rewritten, complete
+            self._save(writer)
 
     def close(self) -> None:
+        for writer, _ in self.writers:
+            writer.__exit__(None, None, None)  # the XML written, the HDF5 file closed
         self.writers = []
 
 
