@@ -22,6 +22,9 @@ def test_surface_cap_bifurcates_where_the_harmonic_check_says(shipped_run):
     found = surface["bifurcations"][0]
     assert found["n"] == expected["n"]
     assert found["load"] == pytest.approx(expected["load"], rel=1e-2)
-    # below it the surface cap is stable: the first negative eigenvalue appears there
+    # below it the surface cap is stable: the first negative eigenvalues appear there, one or
+    # both of the cos/sin pair of the wave number (a double eigenvalue on a shell of
+    # revolution, split only slightly by the unstructured mesh)
     first = surface["limit_points"][0]
-    assert first["negative_eigenvalues"] == [0, 1]
+    assert first["negative_eigenvalues"][0] == 0
+    assert first["negative_eigenvalues"][1] in (1, 2)

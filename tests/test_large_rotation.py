@@ -58,7 +58,7 @@ def loaded_strip():
     full = float(np.linalg.norm([1200.0, 40.0, 90.0]))
     x = problem.create_vector()
     x.set(0.0)
-    for load in (0.5 * full, full):
+    for load in np.linspace(full / 8, full, 8):  # load steps, as the scene's own
         result = newton.solve(problem, x, load)
         assert result.converged, result.reason
     problem.set_state(x, full)

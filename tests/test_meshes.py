@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -169,6 +170,7 @@ def test_inconsistent_triangles_are_reoriented(tmp_path):
     mixed = [(a, c, b) if k % 2 else (a, b, c) for k, (a, b, c) in enumerate(triangles)]
     values = []
     for name, cells in (("ordered.msh", triangles), ("mixed.msh", mixed)):
+        shutil.rmtree(tmp_path / "out", ignore_errors=True)  # this test's own first results
         write_msh(tmp_path / name, points, cells, segments)
         result = run(tmp_path, name, 'edge = "clamped"')
         assert result.returncode == 0, result.stderr
