@@ -521,19 +521,25 @@ def load_share(planes: list[tuple[np.ndarray, float]], position, extent: float) 
     return float(0.5 ** on)
 
 
-def point_load_dofs(V: fem.FunctionSpace, position, force) -> tuple[np.ndarray, np.ndarray]:
-    """Local dof indices (unrolled) and values of a force at the dof node nearest ``position``.
-
-    Only the owning process of the nearest node returns dofs (others return empty arrays).
-    """
-    comm = V.mesh.comm
+def nearest_dof_node(V: fem.FunctionSpace, position) -> tuple[int, int, float, np.ndarray]:
+    """The rank owning the dof node nearest ``position`` over all ranks, that node's local
+    index and distance there, and this rank's owned dof coordinates."""
     owned = V.dofmap.index_map.size_local
     coordinates = V.tabulate_dof_coordinates()[:owned]
     distance = np.linalg.norm(coordinates - np.asarray(position, dtype=float), axis=1)
     local = int(np.argmin(distance)) if owned else -1
     best = distance[local] if owned else np.inf
-    winner = comm.allreduce((best, comm.rank), op=MPI.MINLOC)[1]
-    if comm.rank != winner:
+    winner = V.mesh.comm.allreduce((best, V.mesh.comm.rank), op=MPI.MINLOC)[1]
+    return winner, local, float(best), coordinates
+
+
+def point_load_dofs(V: fem.FunctionSpace, position, force) -> tuple[np.ndarray, np.ndarray]:
+    """Local dof indices (unrolled) and values of a force at the dof node nearest ``position``.
+
+    Only the owning process of the nearest node returns dofs (others return empty arrays).
+    """
+    winner, local, _, _ = nearest_dof_node(V, position)
+    if V.mesh.comm.rank != winner:
         return np.zeros(0, dtype=np.int32), np.zeros(0)
     bs = V.dofmap.index_map_bs
     return (local * bs + np.arange(bs)).astype(np.int32), np.asarray(force, dtype=float)
@@ -550,12 +556,7 @@ def check_point_load(V: fem.FunctionSpace, position, force, dirichlet, where: st
     ranks), or with a force component on a displacement the boundary conditions fix there (it
     would vanish)."""
     comm = V.mesh.comm
-    owned = V.dofmap.index_map.size_local
-    coordinates = V.tabulate_dof_coordinates()[:owned]
-    distance = np.linalg.norm(coordinates - np.asarray(position, dtype=float), axis=1)
-    local = int(np.argmin(distance)) if owned else -1
-    best = distance[local] if owned else np.inf
-    winner = comm.allreduce((best, comm.rank), op=MPI.MINLOC)[1]
+    winner, local, best, coordinates = nearest_dof_node(V, position)
     found = None
     if comm.rank == winner:
         cells = np.flatnonzero((V.dofmap.list == local).any(axis=1))

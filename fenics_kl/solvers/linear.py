@@ -17,6 +17,22 @@ from petsc4py import PETSc
 from fenics_kl.solvers.newton import lu_mumps
 
 
+def ldlt(K: PETSc.Mat, options_prefix: str) -> PETSc.KSP:
+    """A ``preonly`` KSP on the symmetric ``K`` set up for a MUMPS LDL^T that gives the
+    inertia (exact in parallel) and survives a singular ``K`` (``setUp`` factorises)."""
+    ksp = PETSc.KSP().create(K.getComm())
+    ksp.setOptionsPrefix(options_prefix)
+    ksp.setOperators(K)
+    lu_mumps(ksp, PETSc.PC.Type.CHOLESKY)
+    pc = ksp.getPC()
+    pc.setFactorSetUpSolverType()
+    factor = pc.getFactorMatrix()
+    factor.setMumpsIcntl(13, 1)  # no ScaLAPACK root: inertia exact in parallel
+    factor.setMumpsIcntl(24, 1)  # null pivot detection: a singular K does not abort
+    ksp.setFromOptions()
+    return ksp
+
+
 class Tangent:
     """``K(x, load)`` of ``problem`` and its LDL^T factorisation, reused while the state is
     the same (see the module docstring). ``assemblies`` and ``factorisations`` count the work.
@@ -53,17 +69,7 @@ class Tangent:
 
     def _factorise(self) -> None:
         if self._ksp is None:
-            ksp = PETSc.KSP().create(self.K.getComm())
-            ksp.setOptionsPrefix(self.prefix)
-            ksp.setOperators(self.K)
-            lu_mumps(ksp, PETSc.PC.Type.CHOLESKY)
-            pc = ksp.getPC()
-            pc.setFactorSetUpSolverType()
-            factor = pc.getFactorMatrix()
-            factor.setMumpsIcntl(13, 1)  # no ScaLAPACK root: inertia exact in parallel
-            factor.setMumpsIcntl(24, 1)  # null pivot detection: a singular K does not abort
-            ksp.setFromOptions()
-            self._ksp = ksp
+            self._ksp = ldlt(self.K, self.prefix)
         else:
             self._ksp.setOperators(self.K)  # new values, same pattern: numerical phase only
         self._ksp.setUp()

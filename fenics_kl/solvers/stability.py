@@ -34,7 +34,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from fenics_kl.solvers.continuation import Continuation, PathPoint
-from fenics_kl.solvers.linear import Tangent
+from fenics_kl.solvers.linear import Tangent, ldlt
 from fenics_kl.solvers.newton import lu_mumps
 
 
@@ -111,18 +111,9 @@ def signed_frequency(omega2) -> np.ndarray:
 def inertia(K: PETSc.Mat, options_prefix: str = "inertia_") -> tuple[int, int, int]:
     """``(negative, zero, positive)`` eigenvalue counts of the symmetric ``K``."""
     K.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-    ksp = PETSc.KSP().create(K.getComm())
-    ksp.setOptionsPrefix(options_prefix)
-    ksp.setOperators(K)
-    lu_mumps(ksp, PETSc.PC.Type.CHOLESKY)
-    pc = ksp.getPC()
-    pc.setFactorSetUpSolverType()
-    factor = pc.getFactorMatrix()
-    factor.setMumpsIcntl(13, 1)  # no ScaLAPACK root: inertia exact in parallel
-    factor.setMumpsIcntl(24, 1)  # null pivot detection: a singular K does not abort
-    ksp.setFromOptions()
+    ksp = ldlt(K, options_prefix)
     ksp.setUp()
-    counts = factor.getInertia()
+    counts = ksp.getPC().getFactorMatrix().getInertia()
     ksp.destroy()
     return int(counts[0]), int(counts[1]), int(counts[2])
 
