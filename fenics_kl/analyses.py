@@ -672,7 +672,7 @@ def _control_vector(run: Run, probe) -> PETSc.Vec | None:
     probe's value."""
     if probe is None:
         return None
-    from fenics_kl.output.probes import probe_gradient
+    from fenics_kl.models.probes import probe_gradient
 
     return probe_gradient(probe, run.model.u)
 

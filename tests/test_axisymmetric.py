@@ -10,8 +10,8 @@ import pytest
 from conftest import SCENES
 
 from fenics_kl.models.build import build_model
+from fenics_kl.models.probes import locate
 from fenics_kl.models.problem import ShellProblem
-from fenics_kl.output.probes import locate
 from fenics_kl.scene import parse_scene
 from fenics_kl.solvers import newton
 

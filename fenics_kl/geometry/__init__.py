@@ -1,69 +1,14 @@
-"""Reference surfaces: the built-in generators and their scene keys.
-
-``KINDS`` maps ``(model, kind)`` (``[scene] model``, ``[geometry] kind``) to the kind's
-parameters (scene keys) and the names of its boundaries: the same kind name (e.g.
-``spherical_cap``, with the same keys) serves both models. Meridians (axisymmetric model)
-live in :mod:`.meridians`, surface meshes (gmsh) in :mod:`.surfaces`.
+"""Reference surfaces: validation of a scene's ``[geometry]`` against the kinds declared in
+:mod:`.kinds` (scene keys and boundary names per ``(model, kind)``). Meridians (axisymmetric
+model) are generated in :mod:`.meridians`, surface meshes (gmsh) in :mod:`.surfaces`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-from fenics_kl.scene import Key, Real, SceneError, validate_table
-
-
-@dataclass(frozen=True)
-class GeometryKind:
-    model: str
-    parameters: dict[str, Key]
-    boundaries: tuple[str, ...] | None  # None: named by the mesh file's physical groups
-
-
-CAP = {
-    "R": Key(Real, above=0, help="sphere radius"),
-    "a": Key(Real, None, above=0, help="base radius"),
-    "lambda": Key(Real, None, above=0, help="shallowness [12(1-nu^2)]^(1/4) a / sqrt(R h)"),
-    "imperfection": Key(dict, None, help="imperfect reference surface (axisymmetric model)"),
-}
-
-#: ``[geometry] imperfection`` of a spherical cap: an axisymmetric dimple of the stress-free
-#: reference, moved inwards along the normal by ``delta (1 - (r/b)^2)^2``, ``b = width a``
-IMPERFECTION = {
-    "shape": Key(str, choices=("dimple",)),
-    "amplitude": Key(Real, help="delta / h: apex offset over the thickness (> 0 inwards)"),
-    "width": Key(Real, 1.0, above=0, maximum=1, help="dimple radius over the base radius a"),
-}
-
-#: ``[geometry] fraction``: the part of the whole structure a model represents (reported;
-#: derived from the symmetry planes when not stated)
-FRACTION = {"fraction": Key(Real, None, above=0, maximum=1,
-                            help="fraction of the whole structure modelled (default: 2^-n for "
-                                 "n symmetry planes)")}
-
-KINDS: dict[tuple[str, str], GeometryKind] = {
-    ("axisymmetric", "disk"): GeometryKind(
-        "axisymmetric", {"radius": Key(Real, above=0)}, ("edge",)
-    ),
-    ("axisymmetric", "spherical_cap"): GeometryKind("axisymmetric", CAP, ("edge",)),
-    ("axisymmetric", "cylinder"): GeometryKind(
-        "axisymmetric",
-        {"R": Key(Real, above=0), "L": Key(Real, above=0)},
-        ("bottom", "top"),
-    ),
-    ("axisymmetric", "meridian"): GeometryKind(
-        "axisymmetric",
-        {"points": Key(list, None, help="[[r, z], ...] along the meridian, r = 0 first for a pole"),
-         "gmsh": Key(str, None, help=".geo/.msh file of a curve in the x-y plane (x = r, y = z)")},
-        ("start", "end"),
-    ),
-}
-
-
-def register(kind: str, spec: GeometryKind) -> None:
-    """Add a generator kind (the surface generators register themselves)."""
-    KINDS[(spec.model, kind)] = spec
+from fenics_kl.geometry.kinds import FRACTION, IMPERFECTION, KINDS
+from fenics_kl.schema import SceneError, validate_table
 
 
 def shallowness_base_radius(R: float, thickness: float, nu: float, shallowness: float) -> float:
@@ -96,8 +41,6 @@ def validate_geometry(where: str, table: dict, model: str, material: dict,
     A gmsh file path is taken relative to ``base`` (the scene file's folder), else to the
     working directory.
     """
-    if model == "surface":
-        from fenics_kl.geometry import surfaces  # noqa: F401  (registers the surface kinds)
     if not isinstance(table, dict) or "kind" not in table:
         raise SceneError(f"{where}kind: missing required key")
     kind = table["kind"]

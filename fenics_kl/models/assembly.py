@@ -15,7 +15,7 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from fenics_kl.constitutive import Material
-from fenics_kl.models.base import BoundaryConditions
+from fenics_kl.discretisation import BoundaryConditions
 from fenics_kl.models.problem import ShellModel
 from fenics_kl.terms import elastic, inertia, kink, loads
 
@@ -90,7 +90,7 @@ def assemble_model(
     concentrated loads; ``force`` is the entry's force per unit primary load (a numpy array
     for point loads, a vector of ``fem.Constant`` for line loads). A point load returns a
     form or ``(dofs, values)`` of a vertex force. ``moment_edge(entry)`` is the
-    :class:`~fenics_kl.models.base.EdgeSet` of a moment entry's boundary.
+    :class:`~fenics_kl.discretisation.EdgeSet` of a moment entry's boundary.
     """
     domain = disc.mesh
     material = material_constants(domain, scene.material)

@@ -26,7 +26,7 @@ from dolfinx import fem, mesh
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fenics_kl.models.base import BoundaryConditions, EdgeSet, SurfaceFrame
+from fenics_kl.discretisation import BoundaryConditions, EdgeSet, SurfaceFrame
 
 #: facet tags of the meridian mesh
 INNER, OUTER = 1, 2
@@ -34,7 +34,7 @@ INNER, OUTER = 1, 2
 
 @dataclass
 class MeridianDiscretisation:
-    """:class:`fenics_kl.models.base.ShellDiscretisation` on a 1D meridian mesh."""
+    """:class:`fenics_kl.discretisation.ShellDiscretisation` on a 1D meridian mesh."""
 
     mesh: mesh.Mesh
     V: fem.FunctionSpace
@@ -144,7 +144,7 @@ def build_meridian(
 # -- scene -> model -----------------------------------------------------------------------
 
 
-def _end_tag(name: str) -> int:
+def end_tag(name: str) -> int:
     from fenics_kl.geometry.meridians import BOUNDARY_ENDS
 
     return INNER if BOUNDARY_ENDS[name] == "inner" else OUTER
@@ -154,7 +154,7 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD):
     """The meridian model of a scene: energy terms for the asked-for effects only."""
     from fenics_kl.geometry.meridians import from_scene
     from fenics_kl.models.assembly import assemble_model
-    from fenics_kl.scene import SceneError
+    from fenics_kl.schema import SceneError
 
     disc = build_meridian(from_scene(scene.geometry), scene.mesh["elements"],
                           scene.mesh["degree"], comm)
@@ -172,7 +172,7 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD):
             fix(tag, (0,))  # the pole stays on the axis; its zero slope is natural
             log.append("pole: u_r = 0")
     for name, condition in scene.boundary.items():
-        tag = _end_tag(name)
+        tag = end_tag(name)
         if condition == "diaphragm":  # rigid in the end plane: u_r = 0; u_z, rotation free
             fix(tag, (0,))
         elif condition == "clamped":
@@ -194,13 +194,13 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD):
         return -fem.Constant(disc.mesh, PETSc.ScalarType(force[-1])) * u[1] * ds
 
     def line_load(entry, u, force):
-        edge = disc.edge(_end_tag(entry["boundary"]))
+        edge = disc.edge(end_tag(entry["boundary"]))
         f = [force[0], force[-1]] if len(entry["force"]) == 3 else [force[0], force[1]]
         return -(f[0] * u[0] + f[1] * u[1]) * edge.density * edge.measure
 
     conditions = BoundaryConditions(dirichlet, clamped, symmetric)
     def moment_edge(entry):
-        return disc.edge(_end_tag(entry["boundary"]))
+        return disc.edge(end_tag(entry["boundary"]))
 
     model = assemble_model(scene, disc, conditions, log, point_load, line_load, moment_edge)
     model.probes = [meridian_probe(scene, name, spec, disc) for name, spec in scene.probes.items()]
@@ -210,8 +210,8 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD):
 def meridian_probe(scene, name: str, spec: dict, disc: MeridianDiscretisation):
     """Probe at the reference meridian point ``[r, z]``: located by its meridian parameter."""
     from fenics_kl.geometry.meridians import from_scene
-    from fenics_kl.output.probes import make_probe
-    from fenics_kl.scene import SceneError
+    from fenics_kl.models.probes import make_probe
+    from fenics_kl.schema import SceneError
 
     where = f"{scene.path}: probes.{name}"
     if len(spec["point"]) != 2:

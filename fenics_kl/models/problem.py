@@ -22,12 +22,7 @@ from petsc4py import PETSc
 from fenics_kl import compat
 from fenics_kl.compat import with_quadrature_degree
 from fenics_kl.constitutive import Material
-
-#: C compiler options of the JIT: -O1 keeps the compiler's time on the large tangent kernels
-#: bounded while assembly stays fast (-O2 compiles the surface tangent 2.6 times longer for a
-#: 5 % faster assembly); -g0 because Python's default flags ask for debug information, whose
-#: variable tracking took 60 % of the tangent's compilation (``scripts/bench.py``).
-JIT_OPTIONS = {"cffi_extra_compile_args": ["-O1", "-g0"], "cffi_libraries": ["m"]}
+from fenics_kl.forms import JIT_OPTIONS
 
 
 @dataclass
@@ -46,7 +41,7 @@ class ShellModel:
     mass: ufl.Form | None = None  # bilinear; only when an analysis needs it
     point_loads: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     # (local dof indices, values per unit primary load): concentrated forces on vertices
-    probes: list = field(default_factory=list)  # fenics_kl.output.probes.Probe
+    probes: list = field(default_factory=list)  # fenics_kl.models.probes.Probe
     linear: bool = False  # the potential is quadratic in u: one Newton step is exact
 
 

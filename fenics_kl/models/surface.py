@@ -17,7 +17,7 @@ and a placement ``x = X + u`` has
 
 The reference state is strain-free by construction (the same formulas at ``u = 0``). All
 energy terms come from :mod:`fenics_kl.terms`, written once on the protocol of
-:mod:`fenics_kl.models.base`.
+:mod:`fenics_kl.discretisation`.
 """
 
 from __future__ import annotations
@@ -34,11 +34,11 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fenics_kl import compat
+from fenics_kl.discretisation import BoundaryConditions, EdgeSet, SurfaceFrame
 from fenics_kl.geometry.surfaces import Distortion, SurfaceMesh, generate
 from fenics_kl.models.assembly import assemble_model, quadrature_degree
-from fenics_kl.models.base import BoundaryConditions, EdgeSet, SurfaceFrame
 from fenics_kl.models.problem import ShellModel
-from fenics_kl.scene import SceneError
+from fenics_kl.schema import SceneError
 from fenics_kl.terms import loads as load_terms
 
 CONDITIONS = ("clamped", "simply_supported", "symmetry", "diaphragm", "free")
@@ -48,7 +48,7 @@ CLAMPED_TAG, SYMMETRY_TAG, LINE_TAG = 1, 10, 100
 
 @dataclass
 class SurfaceDiscretisation:
-    """:class:`fenics_kl.models.base.ShellDiscretisation` on triangles in 3D."""
+    """:class:`fenics_kl.discretisation.ShellDiscretisation` on triangles in 3D."""
 
     mesh: dmesh.Mesh
     V: fem.FunctionSpace
@@ -657,8 +657,8 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
 
 def surface_probe(scene, name: str, spec: dict, disc: SurfaceDiscretisation):
     """Probe at a reference point ``[x, y, z]`` of the shell (a mesh point, or within a cell)."""
-    from fenics_kl.output.probes import make_probe
-    from fenics_kl.scene import SceneError
+    from fenics_kl.models.probes import make_probe
+    from fenics_kl.schema import SceneError
 
     where = f"{scene.path}: probes.{name}"
     if len(spec["point"]) != 3:

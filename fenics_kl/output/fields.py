@@ -50,7 +50,7 @@ class FieldWriter:
 
     def __init__(self, comm, out: Path, model, nonlinear: bool, modes: int = 0,
                  suffix: str = ""):
-        from fenics_kl.models.problem import JIT_OPTIONS
+        from fenics_kl.forms import JIT_OPTIONS
 
         self.model = model
         u = model.u

@@ -34,7 +34,7 @@ class MeridianRecorder:
     """Samples of the meridian model's state, appended to ``DIR/meridian.csv`` (rank 0)."""
 
     def __init__(self, out: Path, model, nonlinear: bool, keep: bool = False):
-        from fenics_kl.models.problem import JIT_OPTIONS
+        from fenics_kl.forms import JIT_OPTIONS
 
         disc, u = model.disc, model.u
         self.mesh = disc.mesh

@@ -1,6 +1,6 @@
 """Stress resultants at points of a shell, in the orthonormal reference frame.
 
-Model-agnostic: only the :class:`fenics_kl.models.base.ShellDiscretisation` interface is used
+Model-agnostic: only the :class:`fenics_kl.discretisation.ShellDiscretisation` interface is used
 (``frame(X)``, the strains of :func:`fenics_kl.terms.elastic.strains`), so the meridian and the
 surface model share it.
 
@@ -114,7 +114,7 @@ class PointEvaluator:
     """Values of UFL expressions at fixed points of the (reference) mesh.
 
     ``points``: mesh coordinates, shape ``(n, 3)`` (or ``(n,)`` of meridian parameters xi for
-    the 1D meridian mesh). Each point is located in a cell (``fenics_kl.output.probes.locate``)
+    the 1D meridian mesh). Each point is located in a cell (``fenics_kl.models.probes.locate``)
     and pulled back to reference coordinates; an expression is compiled once for all the
     points (``fem.Expression`` at the n reference points) and each point's value read off its
     own cell. Points on a cell boundary take the values of the cell found first (resultants
@@ -122,7 +122,7 @@ class PointEvaluator:
     """
 
     def __init__(self, mesh, points, tolerance: float = 1e-10):
-        from fenics_kl.output.probes import locate
+        from fenics_kl.models.probes import locate
 
         points = np.asarray(points, dtype=float)
         if points.ndim == 1:
@@ -152,7 +152,7 @@ class PointEvaluator:
 
     def __call__(self, expr: ufl.core.expr.Expr) -> np.ndarray:
         """``expr`` at every point: shape ``(n, *expr.ufl_shape)``."""
-        from fenics_kl.models.problem import JIT_OPTIONS
+        from fenics_kl.forms import JIT_OPTIONS
 
         comm = self.mesh.comm
         compiled = fem.Expression(expr, self.reference, comm=comm, jit_options=JIT_OPTIONS)

@@ -80,7 +80,7 @@ from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
 from fenics_kl import kinematics
-from fenics_kl.models.base import EdgeSet, SurfaceFrame
+from fenics_kl.discretisation import EdgeSet, SurfaceFrame
 from fenics_kl.solvers import stability
 from fenics_kl.terms import elastic, kink
 
@@ -219,7 +219,8 @@ class HarmonicStability:
 
     def __init__(self, model, penalty: float, ends: dict[int, str], pressure: float | None = None,
                  quadrature_degree: int | None = None):
-        from fenics_kl.models.problem import JIT_OPTIONS, with_quadrature_degree
+        from fenics_kl.compat import with_quadrature_degree
+        from fenics_kl.forms import JIT_OPTIONS
 
         disc, material = model.disc, model.material
         self.model, self.disc = model, disc
@@ -365,9 +366,9 @@ class HarmonicStability:
 def scene_harmonics(model, scene, quadrature_degree: int | None = None) -> HarmonicStability:
     """:class:`HarmonicStability` of an axisymmetric scene's model (follower pressure only)."""
     from fenics_kl.models.assembly import penalty_for_degree
-    from fenics_kl.models.axisymmetric import _end_tag
+    from fenics_kl.models.axisymmetric import end_tag
 
-    ends = {_end_tag(name): condition for name, condition in scene.boundary.items()}
+    ends = {end_tag(name): condition for name, condition in scene.boundary.items()}
     for condition in ends.values():
         if condition not in (*FIXED, "free"):
             raise NotImplementedError(f"harmonic stability: boundary {condition!r}")

@@ -10,7 +10,7 @@ from fenics_kl.constitutive import (
     shifter_coupling_energy_density,
     strain_energy_density,
 )
-from fenics_kl.models.base import ShellDiscretisation, SurfaceFrame
+from fenics_kl.discretisation import ShellDiscretisation, SurfaceFrame
 
 
 def reference_frame(disc: ShellDiscretisation) -> SurfaceFrame:

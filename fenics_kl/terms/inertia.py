@@ -6,7 +6,7 @@ import ufl
 
 from fenics_kl import kinematics
 from fenics_kl.constitutive import Material
-from fenics_kl.models.base import ShellDiscretisation
+from fenics_kl.discretisation import ShellDiscretisation
 
 
 def mass_form(

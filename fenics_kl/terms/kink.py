@@ -21,7 +21,7 @@ from ufl.algorithms import expand_derivatives
 
 from fenics_kl import kinematics
 from fenics_kl.constitutive import Material, resultant
-from fenics_kl.models.base import EdgeSet, ShellDiscretisation
+from fenics_kl.discretisation import EdgeSet, ShellDiscretisation
 from fenics_kl.terms.elastic import reference_frame, strains
 
 

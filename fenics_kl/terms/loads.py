@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import ufl
 
-from fenics_kl.models.base import ShellDiscretisation
+from fenics_kl.discretisation import ShellDiscretisation
 
 
 def follower_pressure_potential(disc: ShellDiscretisation, u) -> ufl.Form:
@@ -56,6 +56,6 @@ def edge_moment_potential(disc: ShellDiscretisation, u, edges) -> ufl.Form:
 
     ``theta`` is :func:`edge_rotation`; a positive moment rolls the shell towards its reference
     normal (a strip of bending stiffness ``EI`` and length ``L`` under ``M = 2 pi EI / L`` per
-    unit width closes into a circle). ``edges`` is an :class:`~fenics_kl.models.base.EdgeSet`.
+    unit width closes into a circle). ``edges`` is an :class:`~fenics_kl.discretisation.EdgeSet`.
     """
     return -edge_rotation(disc, u) * edges.density * edges.measure

@@ -8,7 +8,7 @@ import numpy as np
 from dolfinx import fem, geometry
 from mpi4py import MPI
 
-from fenics_kl.scene import SceneError
+from fenics_kl.schema import SceneError
 
 
 @dataclass
