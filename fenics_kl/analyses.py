@@ -377,6 +377,7 @@ def run_path(run: Run) -> bool:
     """Arclength continuation from the unloaded state; a row per converged point, stability
     (inertia, frequencies) at each when asked, limit points where the load turns."""
     from fenics_kl.solvers.continuation import Continuation, ContinuationSettings
+    from fenics_kl.solvers.events import Failure
     from fenics_kl.solvers.stability import follow
 
     scene, problem = run.scene, run.problem
@@ -428,6 +429,9 @@ def run_path(run: Run) -> bool:
         else (_Unwatched(point) for point in continuation.steps(resume[0] if resume else None))
     )
     for stable in points:
+        if isinstance(stable, Failure):
+            _report_failure(run, stable)
+            continue
         point = stable.point
         known = _critical_count(run)
         for critical in stable.critical:
@@ -500,6 +504,17 @@ def run_path(run: Run) -> bool:
     if failed:
         run.summary["error"] = status
     return not failed
+
+
+def _report_failure(run: Run, failure) -> None:
+    """A :class:`~fenics_kl.solvers.events.Failure` of the path analysis: into
+    ``summary["path_failures"]`` (written at once) and on the console."""
+    entry = {"what": failure.what, "step": failure.step, "load": failure.load,
+             "reason": failure.reason}
+    run.summary.setdefault("path_failures", []).append(entry)
+    run.checkpoint()
+    log.error("step %d: %s at load %.6e failed (%s); the path goes on where it was",
+              failure.step, failure.what, failure.load, failure.reason)
 
 
 def stop_criterion(control: dict) -> str | None:
@@ -794,6 +809,9 @@ def _resume(run: Run, key: str):
     if "bifurcations" in run.summary:
         run.summary["bifurcations"] = [b for b in previous.get("bifurcations", [])
                                        if b["step"] <= point.step]
+    failures = [f for f in previous.get("path_failures", []) if f["step"] <= point.step]
+    if failures:
+        run.summary["path_failures"] = failures
     run.summary["resumed_from_step"] = point.step
     log.info("resuming from step %d (load %.6e)", point.step, point.load)
     return point, negative

@@ -34,6 +34,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from fenics_kl.solvers.continuation import Continuation, PathPoint
+from fenics_kl.solvers.events import Failure
 from fenics_kl.solvers.linear import Tangent, ldlt
 from fenics_kl.solvers.newton import lu_mumps
 
@@ -426,7 +427,7 @@ def follow(
     rtol: float = 1e-4,
     resume: tuple[PathPoint, int] | None = None,
     switch_branch: bool = False,
-) -> Iterator[StablePoint]:
+) -> Iterator[StablePoint | Failure]:
     """Yield a :class:`StablePoint` per converged step of ``continuation.steps()``.
 
     ``resume = (point, negative count there)`` continues an earlier run from that point.
@@ -437,7 +438,9 @@ def follow(
 
     ``switch_branch``: at the first bifurcation located on the primary path, leave it for the
     secondary path (:meth:`Continuation.branch_start`, a perturbation along the critical
-    mode) and follow that; its points have ``branch = 1``.
+    mode) and follow that; its points have ``branch = 1``. When that fails a
+    :class:`~fenics_kl.solvers.events.Failure` (``what = "branch switch"``) follows the point
+    and the primary path goes on.
     """
     previous: tuple[PathPoint, int] | None = resume
     steps = continuation.steps(resume[0] if resume else None)
@@ -457,7 +460,8 @@ def follow(
                                                          abs(point.ds))
                 if branch_start is not None:
                     break
-                state.message += f" branch switch failed: {continuation.last_reason}"
+                yield Failure("branch switch", point, bifurcation.load,
+                              continuation.last_reason or "no corrector converged")
         steps = None
         if branch_start is not None:
             state = monitor(branch_start.x, branch_start.load)
