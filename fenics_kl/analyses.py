@@ -41,6 +41,7 @@ from fenics_kl.output.state import (
 )
 from fenics_kl.scene import Scene, SceneError
 from fenics_kl.solvers import newton
+from fenics_kl.solvers.protocol import State
 
 log = logging.getLogger("fenics_kl")
 
@@ -95,6 +96,10 @@ class Run:
                  "10-60 s for a surface model)...")
         self.problem = ShellProblem(self.model)
         self.timings["compile"] = self.problem.jit_time
+        zero = self.problem.create_vector()
+        zero.set(0.0)
+        #: the displacement the outputs read: :meth:`show` puts the state they write into it
+        self.u = self.problem.displacement(State(zero, 0.0))
         log.info("residual and tangent compiled in %.1f s; %d dofs on %d rank(s)",
                  self.problem.jit_time, self.problem.size, comm.size)
         self.frequencies = scene.stability["frequencies"]
@@ -123,7 +128,8 @@ class Run:
             from fenics_kl.output.meridian import MeridianRecorder
 
             self.meridian = MeridianRecorder(out, self.model,
-                                             scene.effects["geometric_nonlinearity"], resume)
+                                             scene.effects["geometric_nonlinearity"], resume,
+                                             u=self.u)
         self.summary = {
             "scene": scene.name,
             "model": scene.model,
@@ -162,7 +168,7 @@ class Run:
         suffix = f"-from-step-{first_step}" if self.resume and first_step > 0 else ""
         return FieldWriter(self.comm, self.out, self.model,
                            self.scene.effects["geometric_nonlinearity"],
-                           modes=self.frequencies, suffix=suffix)
+                           modes=self.frequencies, suffix=suffix, u=self.u)
 
     def _format_writers(self, first_step: int) -> list:
         """Writers of ``[output] formats`` besides vtx (XDMF, VTU, revolved meridian); a
@@ -173,10 +179,16 @@ class Run:
         from fenics_kl.output.formats import format_writers
 
         suffix = f"-from-step-{first_step}" if self.resume and first_step > 0 else ""
-        return format_writers(self.comm, self.out, self.model, formats, suffix)
+        return format_writers(self.comm, self.out, self.model, formats, suffix, u=self.u)
 
-    def probe_values(self) -> dict[str, float]:
-        return {p.name: p.value(self.model.u) for p in self.model.probes}
+    def show(self, state: State) -> None:
+        """Put ``state``'s displacement into :attr:`u`, which the outputs read."""
+        self.problem.displacement(state, self.u)
+
+    def probe_values(self, state: State) -> dict[str, float]:
+        """The probes at ``state``."""
+        self.show(state)
+        return {p.name: p.value(self.u) for p in self.model.probes}
 
     def stability(self):
         """The stability monitor (mass matrix and SLEPc only when frequencies are asked)."""
@@ -194,15 +206,15 @@ class Run:
         """Write one converged state: probes, frequencies (and their modes), fields,
         path.csv, and (``checkpoint``) the summary."""
         started = time.perf_counter()
-        self.problem.set_state(x, load)
-        self._last = (x.copy(), load)
-        row = {"step": step, "load": load, **self.probe_values()}
+        state = State(x, load)
+        self._last = state.copy()
+        row = {"step": step, "load": load, **self.probe_values(state)}
         if self.part_model:
             row["structure_load"] = load * self.structure_factor
         if self.frequencies:
             if frequencies is None:
-                state = self.stability()(x, load)
-                frequencies, modes = state.frequencies, state.modes
+                stability = self.stability()(x, load)
+                frequencies, modes = stability.frequencies, stability.modes
             freqs = [float(f) for f in frequencies[: self.frequencies]]
             row.update({f"f{i + 1}_hz": f for i, f in enumerate(freqs)})
             self.summary["frequencies_hz"] = list(freqs)
@@ -211,8 +223,8 @@ class Run:
         self.writer.add_row(row)
         if self.fields is None:
             self.fields = self._field_writer(step) or False
+        self.show(state)  # the displacement the writers below read
         if self.fields:
-            self.problem.set_state(x, load)
             self.fields.write(float(step), modes)
         if self.formats is None:
             self.formats = self._format_writers(step)
@@ -222,6 +234,7 @@ class Run:
             self.meridian.write(f"step {step}", step, load)
             if modes is not None and self.scene.analysis == "modal":
                 self.meridian_modes(modes, load)
+                self.show(state)
         self.summary["steps"] = step
         self.summary["newton_iterations"] += iterations
         self.summary["probes"] = {p.name: row[p.name] for p in self.model.probes}
@@ -241,18 +254,15 @@ class Run:
         log.log(logging.DEBUG if self.compact else logging.INFO, progress)
         self.timings["output"] = self.timings.get("output", 0.0) + time.perf_counter() - started
         if self.on_point is not None:
-            self.problem.set_state(x, load)
-            self.on_point(dict(row), self.model.u)
+            self.show(state)
+            self.on_point(dict(row), self.u)
 
     def displacement(self):
         """A copy of the displacement (a dolfinx Function) at the last recorded state
         (None before any)."""
         if self._last is None:
             return None
-        self.problem.set_state(*self._last)
-        u = self.model.u.copy()
-        u.name = "displacement"
-        return u
+        return self.problem.displacement(self._last)
 
     def wall_time(self) -> None:
         """``wall_time_s``: this run's wall time plus that of the runs it resumes."""
@@ -271,11 +281,9 @@ class Run:
 
     def meridian_modes(self, modes, load: float) -> None:
         """Samples of each mode (as a displacement) in meridian.csv, labelled ``mode K``."""
-        state = self.problem.state_vector()
         for i, mode in enumerate(modes, start=1):
-            self.problem.set_state(mode, load)
+            self.show(State(mode, load))
             self.meridian.write(f"mode {i}", i, load)
-        self.problem.set_state(state, load)
 
     def finish(self, converged: bool) -> dict:
         if not self.restored:  # a resume that failed before restoring: leave the folder
@@ -302,8 +310,8 @@ class Run:
         if self.scene.output["plots"] and self.scene.model == "surface" and self._last:
             from fenics_kl.output.plots import save_surface_state
 
-            self.problem.set_state(*self._last)
-            save_surface_state(self.out, self.model)
+            self.show(self._last)
+            save_surface_state(self.out, self.model, u=self.u)
         if self.scene.output["plots"] and self.comm.rank == 0:
             from fenics_kl.output.plots import plot_deformed, plot_meridian, plot_results
 
@@ -385,9 +393,12 @@ def run_path(run: Run) -> bool:
     probes = {p.name: p for p in run.model.probes}
     stop_probe = probes.get(control["stop_probe"])
 
+    x0 = problem.create_vector()
+    x0.set(0.0)
+    probed = problem.displacement(State(x0, 0.0)) if stop_probe is not None else None
+
     def probe(x, load):
-        problem.set_state(x, load)
-        return stop_probe.value(run.model.u)
+        return stop_probe.value(problem.displacement(State(x, load), probed))
 
     settings = ContinuationSettings(
         load_scale=primary_load_magnitude(scene),
@@ -402,8 +413,6 @@ def run_path(run: Run) -> bool:
         probe_target=control["stop_value"] if stop_probe is not None else None,
         control=_control_vector(run, probes.get(control["control_probe"])),
     )
-    x0 = problem.create_vector()
-    x0.set(0.0)
     watched = run.inertia or run.frequencies > 0
     # the monitor reads the inertia from the factorisation the path computed at each state
     tangent = run.stability().tangent_solver if watched else None
@@ -638,9 +647,9 @@ def _critical_table(run: Run) -> None:
 
 
 def _classical_pressure(run: Run) -> float | None:
-    from fenics_kl.solvers.harmonics import classical_pressure
+    from fenics_kl.references import cap_classical_pressure
 
-    return classical_pressure(run.scene)
+    return cap_classical_pressure(run.scene)
 
 
 #: number of buckling loads a buckling analysis reports
@@ -670,7 +679,7 @@ def run_buckling(run: Run) -> bool:
         for i, mode in enumerate(result.modes, start=1):
             scale = mode.norm(PETSc.NormType.INFINITY) or 1.0
             mode.scale(1.0 / scale)
-            run.problem.set_state(mode, reference)
+            run.show(State(mode, reference))
             run.fields.write(float(i), tensors=False)
     if run.meridian:
         run.meridian_modes(result.modes, reference)
@@ -689,23 +698,24 @@ def _control_vector(run: Run, probe) -> PETSc.Vec | None:
         return None
     from fenics_kl.models.probes import probe_gradient
 
-    return probe_gradient(probe, run.model.u)
+    return probe_gradient(probe, run.u)
 
 
 def _norm_scale(run: Run, rms: float | None) -> float | None:
     """The norm of a displacement vector whose RMS nodal displacement is ``rms``."""
     if rms is None:
         return None
-    block = run.model.u.function_space.dofmap.index_map_bs
+    block = run.u.function_space.dofmap.index_map_bs
     return rms * (run.problem.size / block) ** 0.5
 
 
 def _harmonic_tracker(run: Run, continuation, resume):
     """The harmonic check of ``[stability] harmonics`` (n = 0..N), built only when asked."""
-    from fenics_kl.solvers.harmonics import HarmonicTracker, scene_harmonics
+    from fenics_kl.models.harmonic import scene_operator
+    from fenics_kl.solvers.harmonics import HarmonicStability, HarmonicTracker
 
-    check = scene_harmonics(run.model, run.scene)
-    tracker = HarmonicTracker(check, run.problem, range(run.harmonics + 1), continuation)
+    check = HarmonicStability(scene_operator(run.model, run.scene))
+    tracker = HarmonicTracker(check, range(run.harmonics + 1), continuation)
     if resume is not None:  # the resumed point starts the comparison; known crossings stay
         tracker.observe(resume[0])
         tracker.known = {b["n"] for b in run.summary["bifurcations"]}
@@ -719,9 +729,8 @@ def _harmonic_check(run: Run, tracker, point) -> dict:
     spectra, found = tracker.observe(point)
     for crossing in found:
         state = crossing.point or point
-        run.problem.set_state(state.x, state.load)
         entry = {"load": crossing.load, "n": crossing.n, "step": point.step,
-                 "located": crossing.refined, "probes": run.probe_values()}
+                 "located": crossing.refined, "probes": run.probe_values(state.state)}
         if not crossing.refined:
             low, high = sorted(crossing.load_bracket)
             entry["not_located"] = (
@@ -738,9 +747,7 @@ def _harmonic_check(run: Run, tracker, point) -> dict:
 def _add_bifurcation(run: Run, entry: dict) -> None:
     """``entry`` (with ``load_over_p_cl`` on a spherical cap) into ``summary["bifurcations"]``,
     kept lowest load first."""
-    from fenics_kl.solvers.harmonics import classical_pressure
-
-    p_cl = classical_pressure(run.scene)
+    p_cl = _classical_pressure(run)
     if p_cl is not None:
         entry["load_over_p_cl"] = entry["load"] / p_cl
     run.summary.setdefault("bifurcations", []).append(entry)
@@ -822,13 +829,14 @@ def _critical_point(run: Run, critical, step: int) -> dict:
     the circumferential wave number of its mode."""
     from fenics_kl.output.modes import REVOLUTION_KINDS, circumferential_wave_number
 
-    run.problem.set_state(critical.point.x, critical.point.load)
+    state = critical.point.state
+    run.show(state)
     if run.meridian:
         count = sum(p["kind"] == critical.kind for p in run.summary["limit_points"]) + 1
         run.meridian.write(f"{critical.kind} {count}", step, critical.point.load)
     entry = {
         "load": critical.load,
-        "probes": run.probe_values(),
+        "probes": run.probe_values(state),
         "kind": critical.kind,
         "frequency_hz": critical.frequency,
         "work_ratio": critical.work_ratio,
@@ -848,7 +856,7 @@ def _critical_point(run: Run, critical, step: int) -> dict:
         entry["structure_load"] = critical.load * run.structure_factor
     revolution = run.scene.model == "surface" and run.scene.geometry["kind"] in REVOLUTION_KINDS
     if revolution and critical.mode is not None:
-        entry["wave_number"] = circumferential_wave_number(run.model.u.function_space,
+        entry["wave_number"] = circumferential_wave_number(run.u.function_space,
                                                            critical.mode)
     return entry
 

@@ -97,6 +97,13 @@ def classical_pressure(scene) -> float:
     return 2 * m["E"] / math.sqrt(3 * (1 - m["nu"] ** 2)) * (m["thickness"] / R) ** 2
 
 
+def cap_classical_pressure(scene) -> float | None:
+    """:func:`classical_pressure` of a spherical cap scene's sphere; None for other geometries."""
+    if scene.geometry["kind"] != "spherical_cap":
+        return None
+    return classical_pressure(scene)
+
+
 def bending_stiffness(scene) -> float:
     """``D = E h^3 / (12 (1 - nu^2))``."""
     m = scene.material

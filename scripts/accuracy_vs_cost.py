@@ -94,7 +94,7 @@ def probe(name: str) -> Callable[[dict, object], float]:
 
 def upper_limit_over_p_cl(summary: dict, scene) -> float:
     """Largest limit load of the path over the classical pressure (the cap's p_cr)."""
-    from fenics_kl.solvers.harmonics import classical_pressure
+    from fenics_kl.references import cap_classical_pressure as classical_pressure
 
     loads = [p["load"] for p in summary["limit_points"] if p["kind"] == "limit"]
     return max(loads, default=math.nan) / classical_pressure(scene)

@@ -64,8 +64,8 @@ def run(shallowness: int, out: Path) -> float:
 
 def row(shallowness: int, summary: dict) -> dict:
     """The table's numbers for one run (ratios as summary.json reports them)."""
+    from fenics_kl.references import cap_classical_pressure as classical_pressure
     from fenics_kl.scene import load_scene
-    from fenics_kl.solvers.harmonics import classical_pressure
 
     scene = load_scene(scene_path(shallowness))
     p_cl = classical_pressure(scene)

@@ -46,7 +46,7 @@ def scene(shallowness: float, amplitude: float):
 def critical(shallowness: float, amplitude: float, out: Path) -> dict:
     """Limit load, first bifurcation and the critical pressure of one cap (over p_cl)."""
     from fenics_kl.analyses import run_scene
-    from fenics_kl.solvers.harmonics import classical_pressure
+    from fenics_kl.references import cap_classical_pressure as classical_pressure
 
     cap = scene(shallowness, amplitude)
     p_cl = classical_pressure(cap)

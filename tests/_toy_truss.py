@@ -44,6 +44,7 @@ class TwoBarTruss:
         self.comm = MPI.COMM_SELF
         self.size = 2
         self.bcs: list = []
+        self.linear = False
 
     # -- closed form -------------------------------------------------------------------
     def path_load(self, w):

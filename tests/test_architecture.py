@@ -3,6 +3,7 @@ imports only down the layers, no private name imported from another module."""
 
 from __future__ import annotations
 
+import ast
 import importlib.util
 import sys
 from pathlib import Path
@@ -23,13 +24,6 @@ def _load_module_graph():
 
 graph_tools = _load_module_graph()
 
-#: imports against the layers still to remove (issue 15 item 5: the harmonic check's
-#: discretisation moves to models/); the test fails when one is added and when one is gone
-KNOWN_UPWARD = {
-    ("fenics_kl.solvers.harmonics", "fenics_kl.models.assembly"),
-    ("fenics_kl.solvers.harmonics", "fenics_kl.models.axisymmetric"),
-}
-
 
 @pytest.fixture(scope="module")
 def scanned():
@@ -43,7 +37,7 @@ def test_no_import_cycle(scanned):
 
 def test_imports_go_down_the_layers(scanned):
     graph, _ = scanned
-    assert set(graph_tools.upward(graph)) == KNOWN_UPWARD
+    assert graph_tools.upward(graph) == []
 
 
 def test_no_private_name_imported_across_modules(scanned):
@@ -77,3 +71,27 @@ def test_the_scan_sees_cycles_upward_and_private_imports(tmp_path):
     assert graph_tools.cycles(graph) == [["fenics_kl.kinematics", "fenics_kl.terms.elastic"]]
     assert graph_tools.upward(graph) == [("fenics_kl.kinematics", "fenics_kl.terms.elastic")]
     assert private == [("fenics_kl.kinematics", "fenics_kl.terms.elastic", "_helper")]
+
+
+def test_only_the_problem_sets_the_models_state():
+    """No module but models/problem.py itself puts a state into the model's shared ``u``
+    (``set_state``): solvers, probes, fields and the harmonic check are given the state."""
+    callers = []
+    for name, path in graph_tools.modules(ROOT).items():
+        if name == "fenics_kl.models.problem":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr in ("set_state", "state_vector"):
+                callers.append((name, node.lineno))
+    assert callers == []
+
+
+def test_the_shell_and_the_toy_truss_implement_the_problem_protocol():
+    from _toy_truss import TwoBarTruss
+
+    from fenics_kl.models.problem import ShellProblem
+    from fenics_kl.solvers.protocol import Problem
+
+    assert isinstance(TwoBarTruss(), Problem)
+    members = [m for m in dir(Problem) if not m.startswith("_")]
+    assert all(hasattr(ShellProblem, m) for m in members if m != "linear"), members

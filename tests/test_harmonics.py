@@ -16,6 +16,7 @@ from dolfinx import fem
 from fenics_kl import compat
 from fenics_kl.models.axisymmetric import INNER, OUTER
 from fenics_kl.models.build import build_model
+from fenics_kl.models.harmonic import scene_operator
 from fenics_kl.models.problem import ShellProblem
 from fenics_kl.references import HUANG_1964, clamped_plate_harmonic_root
 from fenics_kl.scene import parse_scene
@@ -48,7 +49,7 @@ def clamped_cap():
     scene = cap_scene()
     model = build_model(scene)
     problem = ShellProblem(model)
-    return model, problem, harmonics.scene_harmonics(model, scene)
+    return model, problem, harmonics.HarmonicStability(scene_operator(model, scene))
 
 
 def component_dofs(V, k):
@@ -74,8 +75,8 @@ def test_n0_equals_axisymmetric_tangent(clamped_cap, load_factor):
     M_ax = fem_petsc.assemble_matrix(fem.form(mass))
     M_ax.assemble()
     K_ax, M_ax = dense(K_ax), dense(M_ax)
-    K0, M0 = (dense(A) for A in hs.full_matrices(0))
-    V, W = model.u.function_space, hs.W
+    K0, M0 = (dense(A) for A in hs.operator.full_matrices(0))
+    V, W = model.u.function_space, hs.operator.W
     fdim = 0
     pole = set(fem.locate_dofs_topological(V.sub(0), fdim, model.disc.facet_tags.find(INNER)))
     edge = set(fem.locate_dofs_topological(V, fdim, model.disc.facet_tags.find(OUTER)))
@@ -132,7 +133,8 @@ def plate():
     })
     model = build_model(scene)
     D = E * h**3 / (12 * (1 - NU**2))
-    return harmonics.scene_harmonics(model, scene), radius, math.sqrt(D / (RHO * h))
+    check = harmonics.HarmonicStability(scene_operator(model, scene))
+    return check, radius, math.sqrt(D / (RHO * h))
 
 
 @pytest.mark.parametrize("n", [1, 2])
@@ -152,7 +154,7 @@ def free_cap():
     scene = cap_scene(edge="free", elements=12)
     model = build_model(scene)
     problem = ShellProblem(model)
-    return model, problem, harmonics.scene_harmonics(model, scene)
+    return model, problem, harmonics.HarmonicStability(scene_operator(model, scene))
 
 
 @pytest.mark.parametrize("deformed", [False, True])
@@ -171,9 +173,9 @@ def test_n1_rigid_modes_have_zero_energy(free_cap, deformed):
     else:
         u0.x.array[:] = 0.0
     model.load.value = 0.0
-    K, M = (dense(A) for A in hs.full_matrices(1))
+    K, M = (dense(A) for A in hs.operator.full_matrices(1))
     x = model.disc.X + u0
-    W = hs.W
+    W = hs.operator.W
 
     def mode(space, expression):
         w = fem.Function(space)
@@ -234,8 +236,8 @@ def trace_to_first_maximum(shallowness):
         points.append(point)
         if len(points) > 2 and point.load < points[-2].load:
             break
-    hs = harmonics.scene_harmonics(model, scene)
-    scan = harmonics.scan_path(hs, problem, points, range(8), continuation=path)
+    hs = harmonics.HarmonicStability(scene_operator(model, scene))
+    scan = harmonics.scan_path(hs, points, range(8), continuation=path)
     return scan, p_cl, max(p.load for p in points)
 
 

@@ -45,6 +45,12 @@ class ShellModel:
     linear: bool = False  # the potential is quadratic in u: one Newton step is exact
 
 
+def assign(u: fem.Function, x: PETSc.Vec) -> None:
+    """``u = x`` (owned values, then the ghosts)."""
+    x.copy(u.x.petsc_vec)
+    u.x.scatter_forward()
+
+
 class ShellProblem:
     """Compiled residual and tangent of a :class:`ShellModel`; the load derivative and the
     energy are compiled when first used."""
@@ -112,13 +118,25 @@ class ShellProblem:
         index_map = self.u.function_space.dofmap.index_map
         return index_map.size_global * self.u.function_space.dofmap.index_map_bs
 
-    # -- state ------------------------------------------------------------------------------
+    # -- states -----------------------------------------------------------------------------
+    def displacement(self, state, out: fem.Function | None = None) -> fem.Function:
+        """The displacement of ``state`` (a :class:`~fenics_kl.solvers.protocol.State`, or
+        anything with ``x``) as a dolfinx Function: ``out`` (of the model's space), filled, or
+        a new one. The model's own ``u`` is not touched (unless it is ``out``)."""
+        if out is None:
+            out = fem.Function(self.u.function_space, name="displacement")
+        assign(out, state.x)
+        return out
+
     def set_state(self, x: PETSc.Vec, load: float) -> None:
-        x.copy(self.u.x.petsc_vec)
-        self.u.x.scatter_forward()
+        """Put ``(x, load)`` into the model's coefficients ``u`` and ``load``, to evaluate the
+        model's own UFL forms there (tests, scripts). The solvers and outputs of the package
+        never use it: each protocol method below sets the state it is given itself."""
+        assign(self.u, x)
         self.model.load.value = load
 
     def state_vector(self) -> PETSc.Vec:
+        """A copy of the model's ``u`` as a vector (see :meth:`set_state`)."""
         return self.u.x.petsc_vec.copy()
 
     # -- the problem protocol ---------------------------------------------------------------

@@ -31,10 +31,11 @@ from fenics_kl.output.resultants import cartesian_components, physical_state
 TENSORS = ("membrane_strain", "bending_strain", "N", "M")
 
 
-def tensor_expression(model, nonlinear: bool) -> tuple[ufl.core.expr.Expr, tuple[int, ...]]:
-    """The four tensors of :data:`TENSORS` stacked in one vector, and each one's shape."""
+def tensor_expression(model, nonlinear: bool, u=None) -> tuple[ufl.core.expr.Expr, tuple[int, ...]]:
+    """The four tensors of :data:`TENSORS` at the displacement ``u`` (default the model's
+    own) stacked in one vector, and each one's shape."""
     disc = model.disc
-    state = physical_state(disc, model.u, model.material, nonlinear)
+    state = physical_state(disc, model.u if u is None else u, model.material, nonlinear)
     if disc.mesh.topology.dim == 1:  # meridian: (meridional, hoop)
         parts, shape = [[T[0, 0], T[1, 1]] for T in state.values()], (2,)
     else:
@@ -46,20 +47,22 @@ def tensor_expression(model, nonlinear: bool) -> tuple[ufl.core.expr.Expr, tuple
 
 
 class FieldWriter:
-    """``fields.bp`` and ``resultants.bp`` of a run (``suffix``: a resumed run's own files)."""
+    """``fields.bp`` and ``resultants.bp`` of a run (``suffix``: a resumed run's own files):
+    the displacement ``u`` holds when :meth:`write` is called (a Function of the model's
+    space; default the model's own)."""
 
     def __init__(self, comm, out: Path, model, nonlinear: bool, modes: int = 0,
-                 suffix: str = ""):
+                 suffix: str = "", u=None):
         from fenics_kl.forms import JIT_OPTIONS
 
         self.model = model
-        u = model.u
+        u = model.u if u is None else u
         V = u.function_space
         self.modes = [fem.Function(V, name=f"mode_{i + 1}") for i in range(modes)]
         u.name = "displacement"
         self._displacement = io.VTXWriter(comm, out / f"fields{suffix}.bp", [u, *self.modes],
                                           engine="BP4")
-        expression, shape = tensor_expression(model, nonlinear)
+        expression, shape = tensor_expression(model, nonlinear, u)
         msh = V.mesh
         degree = max(V.ufl_element().embedded_superdegree - 1, 1)
         element = basix.ufl.element("DG", msh.basix_cell(), degree, shape=shape)
@@ -76,7 +79,7 @@ class FieldWriter:
 
     def write(self, time: float, modes: list[PETSc.Vec] | None = None,
               tensors: bool = True) -> None:
-        """The current state of the model (and the given modes) at ``time``."""
+        """The displacement ``u`` holds (and the given modes) at ``time``."""
         for function, mode in zip(self.modes, modes or [], strict=False):
             scale = mode.norm(PETSc.NormType.INFINITY) or 1.0
             function.x.petsc_vec.array[:] = mode.array / scale

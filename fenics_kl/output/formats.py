@@ -33,9 +33,9 @@ FORMATS = ("vtx", "xdmf", "vtu", "revolved")
 class SurfaceXdmfWriter:
     """``DIR/fields.xdmf``: the displacement in P1 at every recorded load."""
 
-    def __init__(self, comm, out: Path, model, suffix: str = ""):
-        msh = model.u.function_space.mesh
-        self.u = model.u
+    def __init__(self, comm, out: Path, model, suffix: str = "", u=None):
+        self.u = model.u if u is None else u
+        msh = self.u.function_space.mesh
         self.p1 = fem.Function(fem.functionspace(msh, ("Lagrange", 1, (msh.geometry.dim,))),
                                name="displacement")
         self.file = io.XDMFFile(comm, str(Path(out) / f"fields{suffix}.xdmf"), "w")
@@ -52,8 +52,8 @@ class SurfaceXdmfWriter:
 class SurfaceVtuWriter:
     """``DIR/fields.pvd``: the displacement in its own Lagrange degree at every load."""
 
-    def __init__(self, comm, out: Path, model, suffix: str = ""):
-        self.u = model.u
+    def __init__(self, comm, out: Path, model, suffix: str = "", u=None):
+        self.u = model.u if u is None else u
         self.u.name = "displacement"
         self.file = io.VTKFile(comm, str(Path(out) / f"fields{suffix}.pvd"), "w")
 
@@ -64,12 +64,14 @@ class SurfaceVtuWriter:
         self.file.close()
 
 
-def meridian_nodes(model) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def meridian_nodes(model, u=None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The Lagrange nodes of the meridian model in meridian order, gathered on rank 0 (None
-    elsewhere): ``xi``, the reference ``(R, Z)`` and the displacement ``(u_r, u_z)``."""
-    V = model.u.function_space
+    elsewhere): ``xi``, the reference ``(R, Z)`` and the displacement ``(u_r, u_z)`` of ``u``
+    (a Function of the model's space; default the model's own)."""
+    u = model.u if u is None else u
+    V = u.function_space
     local = (V.tabulate_dof_coordinates()[:, 0], model.disc.X.x.array.reshape(-1, 2),
-             model.u.x.array.reshape(-1, 2))
+             u.x.array.reshape(-1, 2))
     gathered = V.mesh.comm.gather(local, root=0)
     if gathered is None:
         return None
@@ -82,12 +84,13 @@ class MeridianXdmfWriter:
     """``DIR/meridian.xdmf`` (and ``revolved``: ``DIR/revolved.xdmf``) with meshio on rank 0."""
 
     def __init__(self, comm, out: Path, model, meridian: bool = True, revolved: bool = False,
-                 suffix: str = ""):
+                 suffix: str = "", u=None):
         import meshio
 
         self.model = model
+        self.u = model.u if u is None else u
         self.writers = []
-        nodes = meridian_nodes(model)
+        nodes = meridian_nodes(model, self.u)
         if nodes is None:  # not rank 0
             return
         _, X, _ = nodes
@@ -137,7 +140,7 @@ class MeridianXdmfWriter:
                                 np.tile(u[:, 1], SEGMENTS)])
 
     def write(self, load: float) -> None:
-        nodes = meridian_nodes(self.model)
+        nodes = meridian_nodes(self.model, self.u)
         if nodes is None:
             return
         u = nodes[2]
@@ -151,18 +154,21 @@ class MeridianXdmfWriter:
         self.writers = []
 
 
-def format_writers(comm, out: Path, model, formats: list[str], suffix: str = "") -> list:
+def format_writers(comm, out: Path, model, formats: list[str], suffix: str = "",
+                   u=None) -> list:
     """The writers of ``formats`` (besides ``vtx``) for this model (``suffix``: a resumed
-    run's own files, as the VTX ones)."""
+    run's own files, as the VTX ones); they write the displacement ``u`` holds (a Function
+    of the model's space, default the model's own) when called."""
     out = Path(out)
     writers = []
     if model.disc.mesh.topology.dim == 1:
         if "xdmf" in formats or "revolved" in formats:
             writers.append(MeridianXdmfWriter(comm, out, model, meridian="xdmf" in formats,
-                                              revolved="revolved" in formats, suffix=suffix))
+                                              revolved="revolved" in formats, suffix=suffix,
+                                              u=u))
         return writers
     if "xdmf" in formats:
-        writers.append(SurfaceXdmfWriter(comm, out, model, suffix))
+        writers.append(SurfaceXdmfWriter(comm, out, model, suffix, u))
     if "vtu" in formats:
-        writers.append(SurfaceVtuWriter(comm, out, model, suffix))
+        writers.append(SurfaceVtuWriter(comm, out, model, suffix, u))
     return writers

@@ -33,10 +33,12 @@ POINTS_PER_ELEMENT = 5
 class MeridianRecorder:
     """Samples of the meridian model's state, appended to ``DIR/meridian.csv`` (rank 0)."""
 
-    def __init__(self, out: Path, model, nonlinear: bool, keep: bool = False):
+    def __init__(self, out: Path, model, nonlinear: bool, keep: bool = False, u=None):
+        """``u``: the displacement sampled when :meth:`write` is called (a Function of the
+        model's space; default the model's own)."""
         from fenics_kl.forms import JIT_OPTIONS
 
-        disc, u = model.disc, model.u
+        disc, u = model.disc, model.u if u is None else u
         self.mesh = disc.mesh
         state = physical_state(disc, u, model.material, nonlinear)
         x = disc.position(u)

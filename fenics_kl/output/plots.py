@@ -179,17 +179,19 @@ def plot_meridian(directory: Path, summary: dict, rows: list[dict], probes: list
     return written
 
 
-def save_surface_state(directory: Path, model) -> Path | None:
-    """``deformed.npz``: vertices, triangles and vertex displacements of the surface model's
-    current state (serial runs: the mesh is not gathered across ranks)."""
+def save_surface_state(directory: Path, model, u=None) -> Path | None:
+    """``deformed.npz``: vertices, triangles and vertex displacements ``u`` (a Function of the
+    surface model's space; default the model's own) (serial runs: the mesh is not gathered
+    across ranks)."""
     from dolfinx import fem
 
-    msh = model.u.function_space.mesh
+    displacement = model.u if u is None else u
+    msh = displacement.function_space.mesh
     if msh.comm.size > 1 or msh.topology.dim != 2:
         return None
     vertices = fem.functionspace(msh, ("Lagrange", 1, (3,)))
     u = fem.Function(vertices)
-    u.interpolate(model.u)
+    u.interpolate(displacement)
     path = directory / "deformed.npz"
     np.savez(path, points=vertices.tabulate_dof_coordinates(),
              triangles=np.asarray(vertices.dofmap.list),  # vertex nodes of each cell

@@ -33,6 +33,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from fenics_kl.solvers.newton import lu_mumps
+from fenics_kl.solvers.protocol import Problem
 from fenics_kl.solvers.stability import converged_pairs, generalized_eps
 
 
@@ -51,7 +52,8 @@ class BucklingResult:
         return self.multipliers * self.reference_load
 
 
-def prestress_state(problem, reference_load: float, K0: PETSc.Mat | None = None) -> PETSc.Vec:
+def prestress_state(problem: Problem, reference_load: float,
+                    K0: PETSc.Mat | None = None) -> PETSc.Vec:
     """``u_ref = -P_ref K_0^{-1} dR/dload`` at the reference state."""
     zero = problem.create_vector()
     zero.set(0.0)
@@ -73,7 +75,7 @@ def prestress_state(problem, reference_load: float, K0: PETSc.Mat | None = None)
     return u
 
 
-def geometric_stiffness(problem, u_ref: PETSc.Vec, reference_load: float) -> PETSc.Mat:
+def geometric_stiffness(problem: Problem, u_ref: PETSc.Vec, reference_load: float) -> PETSc.Mat:
     """``K_G = [K(u_ref, P_ref) - K(-u_ref, -P_ref)] / 2``."""
     Kp = problem.create_matrix()
     problem.jacobian(u_ref, reference_load, Kp)
@@ -88,7 +90,7 @@ def geometric_stiffness(problem, u_ref: PETSc.Vec, reference_load: float) -> PET
 
 
 def linearised_buckling(
-    problem,
+    problem: Problem,
     reference_load: float,
     nev: int = 3,
     tol: float = 1e-10,

@@ -71,6 +71,7 @@ from petsc4py import PETSc
 
 from fenics_kl.solvers import newton
 from fenics_kl.solvers.linear import Tangent
+from fenics_kl.solvers.protocol import Problem, State
 
 
 @dataclass
@@ -132,6 +133,11 @@ class PathPoint:
     #: iterations converged on one factorisation (as a Newton corrector typically needs), one
     #: more per refreshed tangent; ``iterations`` when every iteration was Newton's
     newton_iterations: int = 0
+
+    @property
+    def state(self) -> State:
+        """The point's state ``(x, load)``."""
+        return State(self.x, self.load)
 
 
 @dataclass
@@ -399,8 +405,8 @@ class _BorderedSolve:
 class Continuation:
     """Arclength (or displacement-controlled) continuation; see the module docstring."""
 
-    def __init__(self, problem, x0: PETSc.Vec, load0: float, settings: ContinuationSettings,
-                 tangent: Tangent | None = None):
+    def __init__(self, problem: Problem, x0: PETSc.Vec, load0: float,
+                 settings: ContinuationSettings, tangent: Tangent | None = None):
         """``tangent``: a :class:`Tangent` of ``problem`` to share (e.g. with a stability
         monitor, which then reads the inertia of the factorisation the path computed)."""
         self.problem = problem

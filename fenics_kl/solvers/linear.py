@@ -15,6 +15,7 @@ from __future__ import annotations
 from petsc4py import PETSc
 
 from fenics_kl.solvers.newton import lu_mumps
+from fenics_kl.solvers.protocol import Problem
 
 
 def ldlt(K: PETSc.Mat, options_prefix: str) -> PETSc.KSP:
@@ -38,7 +39,7 @@ class Tangent:
     the same (see the module docstring). ``assemblies`` and ``factorisations`` count the work.
     """
 
-    def __init__(self, problem, options_prefix: str = "tangent_"):
+    def __init__(self, problem: Problem, options_prefix: str = "tangent_"):
         self.problem = problem
         self.K = problem.create_matrix()
         self.K.setOption(PETSc.Mat.Option.SYMMETRIC, True)

@@ -1,6 +1,6 @@
 """Newton's method for ``R(u, load) = 0`` at fixed load, by PETSc SNES.
 
-Only the problem protocol of :class:`fenics_kl.models.problem.ShellProblem` is used
+Only the problem protocol (:class:`fenics_kl.solvers.protocol.Problem`) is used
 (``create_vector``, ``create_matrix``, ``residual``, ``jacobian``, ``inner``, ``norm``,
 ``comm``), so the same code drives a two-unknown toy and a shell.
 
@@ -18,6 +18,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from petsc4py import PETSc
+
+from fenics_kl.solvers.protocol import Problem
 
 #: SNESConvergedReason codes -> names
 SNES_REASONS = {
@@ -122,7 +124,7 @@ def reason_name(snes: PETSc.SNES, nonfinite_at: int | None = None) -> str:
 
 
 def solve(
-    problem,
+    problem: Problem,
     x: PETSc.Vec,
     load: float,
     options_prefix: str = "newton_",
@@ -199,7 +201,7 @@ def solve(
             return reasons.CONVERGED_FNORM_RELATIVE
         if k > 0 and step_norm <= stol * xnorm:
             return reasons.CONVERGED_SNORM_RELATIVE
-        if k == 1 and getattr(problem, "linear", False):
+        if k == 1 and problem.linear:
             return reasons.CONVERGED_ITS  # quadratic potential: the Newton step was exact
         if k >= max_it:
             return reasons.DIVERGED_MAX_IT

@@ -19,9 +19,9 @@
   symmetric discretisation, but on an unstructured mesh of a shell of revolution it is of
   the order of the mesh's asymmetry (1e-2), so it is not the test.
 
-Only the problem protocol is used; the mass matrix comes from ``problem.mass_matrix()`` when
-the problem has one (None when its model has no mass), else ``M = I`` on the free dofs
-(eigenvalues of ``K`` itself).
+Only the problem protocol (:class:`fenics_kl.solvers.protocol.Problem`) is used; the mass
+matrix is ``problem.mass_matrix()``, or, when that is None (a model without mass), ``M = I``
+on the free dofs (eigenvalues of ``K`` itself).
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from fenics_kl.solvers.continuation import Continuation, PathPoint
 from fenics_kl.solvers.events import Failure
 from fenics_kl.solvers.linear import Tangent, ldlt
 from fenics_kl.solvers.newton import lu_mumps
+from fenics_kl.solvers.protocol import Problem
 
 
 class EigenvalueError(RuntimeError):
@@ -133,9 +134,9 @@ def _identity_rows(K: PETSc.Mat) -> np.ndarray:
     return np.asarray(rows, dtype=PETSc.IntType)
 
 
-def mass_matrix(problem, K: PETSc.Mat | None = None) -> PETSc.Mat:
+def mass_matrix(problem: Problem, K: PETSc.Mat | None = None) -> PETSc.Mat:
     """``M`` with zero Dirichlet rows/columns (see the module docstring for the sources)."""
-    M = problem.mass_matrix() if hasattr(problem, "mass_matrix") else None
+    M = problem.mass_matrix()
     if M is not None:
         return M
     if K is None:
@@ -216,7 +217,7 @@ class StabilityMonitor:
 
     def __init__(
         self,
-        problem,
+        problem: Problem,
         nev: int = 1,
         frequencies: bool = True,
         mass: PETSc.Mat | None = None,
