@@ -28,6 +28,7 @@ from petsc4py import PETSc
 from fenics_kl.models.assembly import primary_load_magnitude
 from fenics_kl.models.build import build_model
 from fenics_kl.models.problem import ShellProblem
+from fenics_kl.observers import observers_for
 from fenics_kl.output.results import ResultsWriter, holds_results, remove_results
 from fenics_kl.output.state import (
     FolderError,
@@ -79,10 +80,8 @@ class Run:
         self.restored = not resume  # a resumed run's summary is written once it is restored
         self.previous_sessions: list[float] = []  # wall times of the runs this one resumes
         self.compact = scene.analysis == "path"  # steps on the console only now and then
-        self.harmonics = scene.stability["harmonics"]
-        if self.harmonics is not None and comm.size > 1:
-            raise SceneError(f"{scene.path}: stability.harmonics: the harmonic check is serial; "
-                             f"run it on one MPI rank (got {comm.size})")
+        #: what this scene's model adds to a path analysis (fenics_kl.observers)
+        self.observers = observers_for(scene, comm) if scene.analysis == "path" else []
         log.info("building the %s model of %s", scene.model, scene.name)
         self.model = build_model(scene, comm)
         if scene.model == "surface":
@@ -117,8 +116,8 @@ class Run:
         self.switch_branch = scene.analysis == "path" and scene.path_control["switch_branch"]
         if self.switch_branch:
             columns.append("branch")
-        if self.harmonics is not None:
-            columns += [f"omega2_n{n}" for n in range(self.harmonics + 1)]
+        for observer in self.observers:
+            columns += observer.columns
         self.writer = ResultsWriter(out, comm, columns, keep=resume)
         self.fields = None
         self.formats = None  # writers of [output] formats other than vtx (output/formats.py)
@@ -148,8 +147,8 @@ class Run:
         }
         if self.frequencies:
             self.summary["frequencies_hz"] = []
-        if self.harmonics is not None:
-            self.summary["bifurcations"] = []
+        for observer in self.observers:
+            observer.start_summary(self.summary)
         if self.part_model:
             self.summary["structure_fraction"] = self.structure_fraction
             self.summary["structure_load_factor"] = self.structure_factor
@@ -427,7 +426,8 @@ def run_path(run: Run) -> bool:
         raise AnalysisError(singular.format("its linear response is not finite"))
     key = scene_hash(scene.raw)
     resume = _resume(run, key) if run.resume else None
-    tracker = _harmonic_tracker(run, continuation, resume) if run.harmonics is not None else None
+    for observer in run.observers:
+        observer.start(run, continuation, resume)
     stopped, pending = None, None
     checkpoints = Checkpoints(run.comm)
     progress = Progress(run, settings)
@@ -447,9 +447,6 @@ def run_path(run: Run) -> bool:
             entry = _critical_point(run, critical, point.step)
             run.summary["limit_points"].append(entry)
             _report_critical(run, entry, len(run.summary["limit_points"]))
-            if scene.model == "surface" and (entry["kind"] == "bifurcation"
-                                             or entry.get("wave_number", 0) > 0):
-                _surface_bifurcation(run, entry)
         if stable.state is not None:
             _report_stability(point.step, negative_before, stable.state.negative)
             negative_before = stable.state.negative
@@ -461,8 +458,8 @@ def run_path(run: Run) -> bool:
         if stable.state is not None and stable.state.message:
             log.warning("step %d: %s", point.step, stable.state.message)
         run.summary["arclength"] = point.arclength
-        if tracker is not None:
-            extra.update(_harmonic_check(run, tracker, point))
+        for observer in run.observers:
+            extra.update(observer.point(run, point))
         frequencies = stable.state.frequencies if stable.state is not None else None
         modes = stable.state.modes if stable.state is not None else None
         run.record(point.step, point.x, point.load, point.iterations, extra, frequencies,
@@ -582,7 +579,7 @@ class Progress:
             text += f"  negative {int(negative)}"
         run = self.run  # the surface model lists its bifurcations twice: count them once
         found = len(run.summary["limit_points"]) + (
-            len(run.summary.get("bifurcations", [])) if run.harmonics is not None else 0)
+            len(run.summary.get("bifurcations", [])) if _lists_bifurcations(run) else 0)
         if found:
             text += f"  critical points {found}"
         return text
@@ -627,12 +624,12 @@ def _critical_table(run: Run) -> None:
     rows = [(e["kind"], e["step"], e["load"], e["located"],
              "-" if "wave_number" not in e else str(e["wave_number"]),
              "{} -> {}".format(*e["negative_eigenvalues"])) for e in run.summary["limit_points"]]
-    if run.harmonics is not None:
+    if _lists_bifurcations(run):
         rows += [("bifurcation (harmonic check)", b["step"], b["load"], b["located"],
                   str(b["n"]), "-") for b in run.summary.get("bifurcations", [])]
     rows.sort(key=lambda r: (r[1], r[2]))
     if not rows:
-        log.info("critical points: none found%s", "" if run.inertia or run.harmonics is not None
+        log.info("critical points: none found%s", "" if run.inertia or _lists_bifurcations(run)
                  else " ([stability] inertia is off: none were looked for)")
         return
     log.info("critical points (%d):", len(rows))
@@ -644,6 +641,11 @@ def _critical_table(run: Run) -> None:
         line = f"  {i:>2}  {kind:<{width}} {step:>5}  {load: .6e}"
         line += f"  {load / p_cl:9.4f}" if p_cl is not None else ""
         log.info("%s  %-7s  %-4s  %s", line, "yes" if located else "NO", n, negative)
+
+
+def _lists_bifurcations(run: Run) -> bool:
+    """Whether an observer (the harmonic check) lists bifurcations of its own."""
+    return any(observer.lists_bifurcations for observer in run.observers)
 
 
 def _classical_pressure(run: Run) -> float | None:
@@ -707,51 +709,6 @@ def _norm_scale(run: Run, rms: float | None) -> float | None:
         return None
     block = run.u.function_space.dofmap.index_map_bs
     return rms * (run.problem.size / block) ** 0.5
-
-
-def _harmonic_tracker(run: Run, continuation, resume):
-    """The harmonic check of ``[stability] harmonics`` (n = 0..N), built only when asked."""
-    from fenics_kl.models.harmonic import scene_operator
-    from fenics_kl.solvers.harmonics import HarmonicStability, HarmonicTracker
-
-    check = HarmonicStability(scene_operator(run.model, run.scene))
-    tracker = HarmonicTracker(check, range(run.harmonics + 1), continuation)
-    if resume is not None:  # the resumed point starts the comparison; known crossings stay
-        tracker.observe(resume[0])
-        tracker.known = {b["n"] for b in run.summary["bifurcations"]}
-    return tracker
-
-
-def _harmonic_check(run: Run, tracker, point) -> dict:
-    """Lowest omega^2 per harmonic at ``point`` (path.csv columns); each first crossing
-    located since the previous point goes into ``summary["bifurcations"]``, lowest load
-    first."""
-    spectra, found = tracker.observe(point)
-    for crossing in found:
-        state = crossing.point or point
-        entry = {"load": crossing.load, "n": crossing.n, "step": point.step,
-                 "located": crossing.refined, "probes": run.probe_values(state.state)}
-        if not crossing.refined:
-            low, high = sorted(crossing.load_bracket)
-            entry["not_located"] = (
-                f"the refinement between loads {low:.6g} and {high:.6g} did not converge; the "
-                "load is the linear interpolation of the harmonic's lowest omega^2")
-        _add_bifurcation(run, entry)
-        where = "" if crossing.refined else f" (NOT located: {entry['not_located']})"
-        log.warning("harmonic n = %d loses stability at load %.8g (step %d)%s: beyond it the "
-                    "axisymmetric path is unstable to that mode", crossing.n, crossing.load,
-                    point.step, where)
-    return {f"omega2_n{n}": spectrum.lowest for n, spectrum in spectra.items()}
-
-
-def _add_bifurcation(run: Run, entry: dict) -> None:
-    """``entry`` (with ``load_over_p_cl`` on a spherical cap) into ``summary["bifurcations"]``,
-    kept lowest load first."""
-    p_cl = _classical_pressure(run)
-    if p_cl is not None:
-        entry["load_over_p_cl"] = entry["load"] / p_cl
-    run.summary.setdefault("bifurcations", []).append(entry)
-    run.summary["bifurcations"].sort(key=lambda b: b["load"])
 
 
 class _Unwatched:
@@ -825,10 +782,8 @@ def _resume(run: Run, key: str):
 
 
 def _critical_point(run: Run, critical, step: int) -> dict:
-    """A located critical point as summary.json lists it; on a surface of revolution also
-    the circumferential wave number of its mode."""
-    from fenics_kl.output.modes import REVOLUTION_KINDS, circumferential_wave_number
-
+    """A located critical point as summary.json lists it (completed by the observers: e.g.
+    the circumferential wave number of its mode on a surface of revolution)."""
     state = critical.point.state
     run.show(state)
     if run.meridian:
@@ -854,27 +809,9 @@ def _critical_point(run: Run, critical, step: int) -> dict:
             "states; a smaller [path] max_step resolves it")
     if run.part_model:
         entry["structure_load"] = critical.load * run.structure_factor
-    revolution = run.scene.model == "surface" and run.scene.geometry["kind"] in REVOLUTION_KINDS
-    if revolution and critical.mode is not None:
-        entry["wave_number"] = circumferential_wave_number(run.u.function_space,
-                                                           critical.mode)
+    for observer in run.observers:
+        observer.critical(run, critical, entry)
     return entry
-
-
-def _surface_bifurcation(run: Run, entry: dict) -> None:
-    """A bifurcation of a surface path into ``summary["bifurcations"]`` (``{load, n}``,
-    lowest load first), as the harmonic check lists those of the meridian model.
-
-    On a shell of revolution a critical point whose mode has a wave number n >= 1 is a
-    symmetry-breaking bifurcation of the shell, also when the path of the discretised shell
-    turns there (an unstructured mesh is not exactly axisymmetric: it acts as a tiny
-    imperfection, which turns an unstable-symmetric bifurcation into a nearby limit point).
-    """
-    bifurcation = {"load": entry["load"], "step": entry["step"], "located": entry["located"],
-                   "probes": entry["probes"]}
-    if "wave_number" in entry:
-        bifurcation["n"] = entry["wave_number"]
-    _add_bifurcation(run, bifurcation)
 
 
 ANALYSES = {"static": run_static, "modal": run_modal, "path": run_path,

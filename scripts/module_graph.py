@@ -32,6 +32,7 @@ LAYERS: list[set[str]] = [
     {"fenics_kl", "cli"},
     {"api", "describe"},
     {"analyses"},
+    {"observers"},
     {"output"},
     {"scene"},
     {"models", "solvers"},
