@@ -106,6 +106,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
 }
 
+#: per model: how a probe's point is written and the components it has (``[probes]``)
+PROBE_POINTS = {"axisymmetric": ("[r, z]", ("ur", "uz", "un")),
+                "surface": ("[x, y, z]", ("ux", "uy", "uz"))}
+
 PROBE = {
     "point": Key(list, help="reference coordinates ([r, z] axisymmetric, [x, y, z] surface)"),
     "component": Key(str, choices=COMPONENTS),
@@ -278,6 +282,7 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
         where = f"{prefix}probes.{name}."
         probe = validate_table(where, entry, PROBE)
         probe["point"] = _numbers(where, "point", probe["point"], (2, 3))
+        _check_probe(where, probe, model)
         probes[name] = probe
 
     solver = tables["solver"]
@@ -335,6 +340,15 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
         stability=stability, probes=probes, output=tables["output"], raw=data, supports=supports,
         references=_parse_references(prefix, data.get("reference", {})),
     )
+
+
+def _check_probe(where: str, probe: dict, model: str) -> None:
+    """A probe's point and component as ``model`` takes them (:data:`PROBE_POINTS`)."""
+    point, components = PROBE_POINTS[model]
+    if len(probe["point"]) != point.count(",") + 1:
+        raise SceneError(f"{where}point: the {model} model takes {point}")
+    if probe["component"] not in components:
+        raise SceneError(f"{where}component: the {model} model has {', '.join(components)}")
 
 
 def _supports(prefix: str, entries: Any, model: str) -> list[dict]:

@@ -213,9 +213,7 @@ def meridian_probe(scene, name: str, spec: dict, disc: MeridianDiscretisation):
     from fenics_kl.models.probes import make_probe
     from fenics_kl.schema import SceneError
 
-    where = f"{scene.path}: probes.{name}"
-    if len(spec["point"]) != 2:
-        raise SceneError(f"{where}.point: the axisymmetric model takes [r, z]")
+    where = f"{scene.path}: probes.{name}"  # point [r, z], component: checked with the scene
     meridian = from_scene(scene.geometry)
     xi = np.linspace(0.0, 1.0, 20001)
     r, z = meridian(xi)
@@ -228,6 +226,4 @@ def meridian_probe(scene, name: str, spec: dict, disc: MeridianDiscretisation):
     tangent = np.array([r[j + 1] - r[j - 1], z[j + 1] - z[j - 1]])
     tangent /= np.linalg.norm(tangent)
     weights = {"ur": [1.0, 0.0], "uz": [0.0, 1.0], "un": [-tangent[1], tangent[0]]}
-    if spec["component"] not in weights:
-        raise SceneError(f"{where}.component: the axisymmetric model has ur, uz, un")
     return make_probe(scene.path, name, spec, disc.mesh, [xi[i]], weights[spec["component"]])

@@ -656,16 +656,11 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
 
 
 def surface_probe(scene, name: str, spec: dict, disc: SurfaceDiscretisation):
-    """Probe at a reference point ``[x, y, z]`` of the shell (a mesh point, or within a cell)."""
+    """Probe at a reference point ``[x, y, z]`` of the shell (a mesh point, or within a cell;
+    point and component checked with the scene)."""
     from fenics_kl.models.probes import make_probe
-    from fenics_kl.schema import SceneError
 
-    where = f"{scene.path}: probes.{name}"
-    if len(spec["point"]) != 3:
-        raise SceneError(f"{where}.point: the surface model takes [x, y, z]")
     axes = {"ux": 0, "uy": 1, "uz": 2}
-    if spec["component"] not in axes:
-        raise SceneError(f"{where}.component: the surface model has ux, uy, uz")
     weights = np.eye(3)[axes[spec["component"]]]
     return make_probe(scene.path, name, spec, disc.mesh, spec["point"], weights)
 
