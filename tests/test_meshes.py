@@ -240,3 +240,18 @@ def test_second_order_nodes_give_the_curved_surface(tmp_path):
     write_msh(tmp_path / "mixed.msh", [tuple(p) for p in coords.reshape(-1, 3)], triangles)
     value, _ = area(tmp_path / "mixed.msh")
     assert value == pytest.approx(area(tmp_path / "sphere2.geo")[0], rel=1e-12)
+
+
+def test_every_surface_kind_is_one_declaration_its_generator_can_take():
+    """geometry/kinds.py: each surface kind names a generator of geometry/surfaces.py, and the
+    keys it passes are scene keys of the kind and arguments of that generator."""
+    import inspect
+
+    from fenics_kl.geometry import surfaces
+    from fenics_kl.geometry.kinds import KINDS, SURFACES
+
+    assert {k for m, k in KINDS if m == "surface"} == set(SURFACES)
+    for kind, spec in SURFACES.items():
+        arguments = inspect.signature(getattr(surfaces, spec.generator)).parameters
+        assert set(spec.takes) <= set(spec.parameters), kind
+        assert set(spec.takes) <= set(arguments), kind

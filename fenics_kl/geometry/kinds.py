@@ -1,7 +1,8 @@
-"""The geometry kinds: per ``([scene] model, [geometry] kind)`` its scene keys and the names of
-its boundaries, declared once here (the same kind name, e.g. ``spherical_cap``, serves both
-models). Scene validation (:func:`fenics_kl.geometry.validate_geometry`) reads them before
-anything is built; the generators (:mod:`.meridians`, :mod:`.surfaces`) build the kind.
+"""The geometry kinds, each declared once: per ``([scene] model, [geometry] kind)`` its scene
+keys, the names of its boundaries and, for the surface model, the generator that meshes it
+(the same kind name, e.g. ``spherical_cap``, serves both models). Scene validation
+(:func:`fenics_kl.geometry.validate_geometry`) reads the keys before anything is built; the
+generators live in :mod:`.surfaces` (surface meshes, gmsh) and :mod:`.meridians`.
 """
 
 from __future__ import annotations
@@ -13,9 +14,15 @@ from fenics_kl.schema import Key, Real
 
 @dataclass(frozen=True)
 class GeometryKind:
+    """One kind: its scene keys, its boundaries' names and (surface model) the generator in
+    :mod:`fenics_kl.geometry.surfaces` that meshes it, with the keys it takes (the meridian
+    kinds are drawn by :func:`fenics_kl.geometry.meridians.from_scene`)."""
+
     model: str
     parameters: dict[str, Key]
     boundaries: tuple[str, ...] | None  # None: named by the mesh file's physical groups
+    generator: str | None = None
+    takes: tuple[str, ...] = ()
 
 
 CAP = {
@@ -60,41 +67,55 @@ KINDS: dict[tuple[str, str], GeometryKind] = {
 positive = {"above": 0}
 symmetry = Key(list, None, help="coordinate planes cutting a symmetric model: x (the "
                                 "plane x = 0), y, z; e.g. [\"x\", \"y\"] for a quarter")
-SURFACE_KEYS: dict[str, dict[str, Key]] = {
-    "rectangular_plate": {"Lx": Key(Real, **positive), "Ly": Key(Real, **positive),
-                          "symmetry": symmetry},
-    "strip": {"L": Key(Real, **positive), "b": Key(Real, **positive)},
-    "circular_plate": {"radius": Key(Real, **positive), "quarter": Key(bool, False),
-                       "symmetry": symmetry},
-    "spherical_cap": {
-        "R": Key(Real, **positive), "a": Key(Real, None, **positive),
-        "lambda": Key(Real, None, **positive), "quarter": Key(bool, False),
-        "symmetry": symmetry,
-    },
-    "hemisphere": {"R": Key(Real, **positive), "hole": Key(Real, 0.0, minimum=0),
-                   "quarter": Key(bool, False), "symmetry": symmetry},
-    "cylinder": {"R": Key(Real, **positive), "L": Key(Real, **positive),
-                 "angle": Key(Real, 360.0, **positive, maximum=360), "symmetry": symmetry},
-    "scordelis_lo": {"R": Key(Real, 25.0, **positive), "L": Key(Real, 50.0, **positive),
-                     "angle": Key(Real, 40.0, **positive), "quarter": Key(bool, True)},
-    "slit_annulus": {"inner": Key(Real, 6.0, **positive), "outer": Key(Real, 10.0, **positive)},
-    "gmsh": {"path": Key(str, help=".geo or .msh file with named physical curves")},
+
+
+def surface(parameters: dict[str, Key], boundaries: tuple[str, ...] | None, generator: str,
+            takes: tuple[str, ...]) -> GeometryKind:
+    """A kind of the surface model; ``boundaries``: all its variants' (full, quarter)."""
+    return GeometryKind("surface", parameters, boundaries, generator, takes)
+
+
+SURFACES = {
+    "rectangular_plate": surface(
+        {"Lx": Key(Real, **positive), "Ly": Key(Real, **positive), "symmetry": symmetry},
+        ("left", "right", "bottom", "top", "symmetry_x", "symmetry_y"),
+        "rectangular_plate", ("Lx", "Ly", "symmetry")),
+    "strip": surface(
+        {"L": Key(Real, **positive), "b": Key(Real, **positive)},
+        ("root", "tip", "side0", "side1"), "strip", ("L", "b")),
+    "circular_plate": surface(
+        {"radius": Key(Real, **positive), "quarter": Key(bool, False), "symmetry": symmetry},
+        ("edge", "symmetry_x", "symmetry_y"),
+        "circular_plate", ("radius", "quarter", "symmetry")),
+    "spherical_cap": surface(
+        {"R": Key(Real, **positive), "a": Key(Real, None, **positive),
+         "lambda": Key(Real, None, **positive), "quarter": Key(bool, False),
+         "symmetry": symmetry},
+        ("edge", "symmetry_x", "symmetry_y"),
+        "spherical_cap", ("R", "a", "quarter", "symmetry")),
+    "hemisphere": surface(
+        {"R": Key(Real, **positive), "hole": Key(Real, 0.0, minimum=0),
+         "quarter": Key(bool, False), "symmetry": symmetry},
+        ("equator", "hole", "symmetry_x", "symmetry_y"),
+        "hemisphere", ("R", "hole", "quarter", "symmetry")),
+    "cylinder": surface(
+        {"R": Key(Real, **positive), "L": Key(Real, **positive),
+         "angle": Key(Real, 360.0, **positive, maximum=360), "symmetry": symmetry},
+        ("end0", "end1", "edge0", "edge1", "end", "edge", "symmetry_x", "symmetry_y",
+         "symmetry_z"),
+        "cylinder", ("R", "L", "angle", "symmetry")),
+    "scordelis_lo": surface(
+        {"R": Key(Real, 25.0, **positive), "L": Key(Real, 50.0, **positive),
+         "angle": Key(Real, 40.0, **positive), "quarter": Key(bool, True)},
+        ("symmetry_x", "symmetry_y", "diaphragm", "free", "diaphragm0", "diaphragm1", "free0",
+         "free1"),
+        "scordelis_lo", ("R", "L", "angle", "quarter")),
+    "slit_annulus": surface(
+        {"inner": Key(Real, 6.0, **positive), "outer": Key(Real, 10.0, **positive)},
+        ("slit0", "slit1", "inner", "outer"), "slit_annulus", ("inner", "outer")),
+    "gmsh": surface(
+        {"path": Key(str, help=".geo or .msh file with named physical curves")},
+        None, "from_gmsh", ("path",)),
 }
 
-#: boundary names of each kind (all variants: full and quarter models)
-BOUNDARIES: dict[str, tuple[str, ...] | None] = {
-    "rectangular_plate": ("left", "right", "bottom", "top", "symmetry_x", "symmetry_y"),
-    "strip": ("root", "tip", "side0", "side1"),
-    "circular_plate": ("edge", "symmetry_x", "symmetry_y"),
-    "spherical_cap": ("edge", "symmetry_x", "symmetry_y"),
-    "hemisphere": ("equator", "hole", "symmetry_x", "symmetry_y"),
-    "cylinder": ("end0", "end1", "edge0", "edge1", "end", "edge", "symmetry_x", "symmetry_y",
-                 "symmetry_z"),
-    "scordelis_lo": ("symmetry_x", "symmetry_y", "diaphragm", "free", "diaphragm0", "diaphragm1",
-                     "free0", "free1"),
-    "slit_annulus": ("slit0", "slit1", "inner", "outer"),
-    "gmsh": None,
-}
-
-KINDS.update({("surface", kind): GeometryKind("surface", parameters, BOUNDARIES[kind])
-              for kind, parameters in SURFACE_KEYS.items()})
+KINDS.update({("surface", kind): spec for kind, spec in SURFACES.items()})

@@ -48,6 +48,7 @@ from dolfinx.io import distribute_entity_data
 from mpi4py import MPI
 
 from fenics_kl import compat
+from fenics_kl.geometry.kinds import SURFACES
 
 SurfaceMap = Callable[[np.ndarray], np.ndarray]  # (2, N) parameters -> (3, N) points
 
@@ -832,28 +833,16 @@ def from_gmsh(path: str, comm=MPI.COMM_WORLD, size: float | None = None) -> Surf
 
 
 #: scene ``[geometry] kind`` -> (generator, its keyword parameters)
-GENERATORS: dict[str, tuple[Callable[..., SurfaceMesh], tuple[str, ...]]] = {
-    "rectangular_plate": (rectangular_plate, ("Lx", "Ly", "symmetry")),
-    "strip": (strip, ("L", "b")),
-    "circular_plate": (circular_plate, ("radius", "quarter", "symmetry")),
-    "spherical_cap": (spherical_cap, ("R", "a", "quarter", "symmetry")),
-    "hemisphere": (hemisphere, ("R", "hole", "quarter", "symmetry")),
-    "cylinder": (cylinder, ("R", "L", "angle", "symmetry")),
-    "scordelis_lo": (scordelis_lo, ("R", "L", "angle", "quarter")),
-    "slit_annulus": (slit_annulus, ("inner", "outer")),
-    "gmsh": (from_gmsh, ("path",)),
-}
-
-
 def generate(kind: str, parameters: dict, size=None, elements=None,
              comm: MPI.Comm = MPI.COMM_WORLD, distortion: Distortion | None = None) -> SurfaceMesh:
     """Mesh the geometry ``kind`` with the given scene parameters (unknown keys ignored);
     ``distortion`` perturbs the interior vertices (built-in kinds only)."""
     if kind == "spherical_cap" and parameters.get("a") is None:
         raise ValueError("spherical_cap: give the base radius 'a' (resolve 'lambda' first)")
-    if kind not in GENERATORS:
-        raise ValueError(f"unknown surface geometry {kind!r}; known: {', '.join(GENERATORS)}")
-    generator, keys = GENERATORS[kind]
+    spec = SURFACES.get(kind)
+    if spec is None:
+        raise ValueError(f"unknown surface geometry {kind!r}; known: {', '.join(SURFACES)}")
+    generator, keys = globals()[spec.generator], spec.takes
     kwargs = {k: parameters[k] for k in keys if parameters.get(k) is not None}
     if kind == "gmsh":
         if distortion is not None and distortion.fraction > 0:
