@@ -385,7 +385,7 @@ def run_path(run: Run) -> bool:
     (inertia, frequencies) at each when asked, limit points where the load turns."""
     from fenics_kl.solvers.continuation import Continuation, ContinuationSettings
     from fenics_kl.solvers.events import Failure
-    from fenics_kl.solvers.stability import follow
+    from fenics_kl.solvers.stability import StablePoint, follow
 
     scene, problem = run.scene, run.problem
     control = scene.path_control
@@ -435,7 +435,8 @@ def run_path(run: Run) -> bool:
     points = (
         follow(continuation, run.stability(), locate=run.inertia, resume=resume,
                switch_branch=run.switch_branch) if watched
-        else (_Unwatched(point) for point in continuation.steps(resume[0] if resume else None))
+        else (StablePoint(point, None)
+              for point in continuation.steps(resume[0] if resume else None))
     )
     for stable in points:
         if isinstance(stable, Failure):
@@ -709,13 +710,6 @@ def _norm_scale(run: Run, rms: float | None) -> float | None:
         return None
     block = run.u.function_space.dofmap.index_map_bs
     return rms * (run.problem.size / block) ** 0.5
-
-
-class _Unwatched:
-    """A path point without stability information (no inertia, no frequencies asked)."""
-
-    def __init__(self, point):
-        self.point, self.state, self.critical = point, None, []
 
 
 #: seconds between two checkpoints of a path run (summary, resume state, fsync of the rows)

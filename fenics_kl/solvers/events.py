@@ -1,8 +1,10 @@
 """What a path analysis reports as it goes: immutable events, each carrying its own state.
 
 :func:`fenics_kl.solvers.stability.follow` yields a :class:`~fenics_kl.solvers.stability.
-StablePoint` per converged point and a :class:`Failure` when something the path was asked to
-do could not be done (the path goes on where it was); the analysis reports each (``summary.json``
+StablePoint` per converged point (with its stability and the critical points located since
+the point before; the first point of a secondary branch after a switch is one with
+``point.branch = 1``) and a :class:`Failure` when something the path was asked to do could
+not be done (the path goes on where it was); the analysis reports each (``summary.json``
 and the console).
 """
 

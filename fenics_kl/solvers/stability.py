@@ -95,13 +95,15 @@ class CriticalPoint:
             self.load = self.point.load
 
 
-@dataclass
+@dataclass(frozen=True)
 class StablePoint:
-    """What :func:`follow` yields per converged step."""
+    """What :func:`follow` yields per converged step (an event of the path analysis): the
+    point, its stability (None when nothing was watched) and the critical points located
+    between it and the point before."""
 
     point: PathPoint
-    state: StabilityState
-    critical: list[CriticalPoint] = field(default_factory=list)
+    state: StabilityState | None
+    critical: tuple[CriticalPoint, ...] = ()
 
 
 def signed_frequency(omega2) -> np.ndarray:
@@ -451,7 +453,7 @@ def follow(
             state = monitor(point.x, point.load)
             found = _critical_points(continuation, monitor, previous, point, state, locate,
                                      rtol)
-            yield StablePoint(point, state, found)
+            yield StablePoint(point, state, tuple(found))
             previous = (point, state.negative)
             if not math.isfinite(point.load):
                 return
@@ -466,7 +468,7 @@ def follow(
         steps = None
         if branch_start is not None:
             state = monitor(branch_start.x, branch_start.load)
-            yield StablePoint(branch_start, state, [])
+            yield StablePoint(branch_start, state)
             previous = (branch_start, state.negative)
             steps = continuation.steps(branch_start)
 
