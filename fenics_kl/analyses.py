@@ -2,8 +2,9 @@
 buckling analysis.
 
 Each analysis sets up only what it needs (the mass matrix and SLEPc only when frequencies are
-asked), writes every converged state as it goes (:class:`ResultsWriter`) and returns the
-summary that ``summary.json`` holds.
+asked), writes every converged state as it goes (the run's files:
+:class:`fenics_kl.output.recorder.Recorder`) and returns the summary that ``summary.json``
+holds.
 
 Before anything is written, :func:`claim_output` checks the output folder and takes its lock
 (:class:`fenics_kl.output.state.FolderLock`): a refused command changes nothing on disk.
@@ -29,7 +30,8 @@ from fenics_kl.models.assembly import primary_load_magnitude
 from fenics_kl.models.build import build_model
 from fenics_kl.models.problem import ShellProblem
 from fenics_kl.observers import observers_for
-from fenics_kl.output.results import ResultsWriter, holds_results, remove_results
+from fenics_kl.output.recorder import Recorder
+from fenics_kl.output.results import holds_results, remove_results
 from fenics_kl.output.state import (
     FolderError,
     FolderLock,
@@ -95,10 +97,6 @@ class Run:
                  "10-60 s for a surface model)...")
         self.problem = ShellProblem(self.model)
         self.timings["compile"] = self.problem.jit_time
-        zero = self.problem.create_vector()
-        zero.set(0.0)
-        #: the displacement the outputs read: :meth:`show` puts the state they write into it
-        self.u = self.problem.displacement(State(zero, 0.0))
         log.info("residual and tangent compiled in %.1f s; %d dofs on %d rank(s)",
                  self.problem.jit_time, self.problem.size, comm.size)
         self.frequencies = scene.stability["frequencies"]
@@ -118,17 +116,12 @@ class Run:
             columns.append("branch")
         for observer in self.observers:
             columns += observer.columns
-        self.writer = ResultsWriter(out, comm, columns, keep=resume)
-        self.fields = None
-        self.formats = None  # writers of [output] formats other than vtx (output/formats.py)
-        self._last = None  # (state, load) last recorded, for the final pictures
-        self.meridian = None
-        if scene.model == "axisymmetric" and scene.output["plots"] and out is not None:
-            from fenics_kl.output.meridian import MeridianRecorder
-
-            self.meridian = MeridianRecorder(out, self.model,
-                                             scene.effects["geometric_nonlinearity"], resume,
-                                             u=self.u)
+        #: the run's files (path.csv, summary.json, fields, meridian samples, pictures)
+        self.recorder = Recorder(scene, self.out, comm, self.model, self.problem, columns,
+                                 resume)
+        self.writer = self.recorder.writer
+        #: the displacement the outputs read (:meth:`show`)
+        self.u = self.recorder.u
         self.summary = {
             "scene": scene.name,
             "model": scene.model,
@@ -155,34 +148,19 @@ class Run:
         self._stability = None
 
     # -- helpers --------------------------------------------------------------------------
-    def _field_writer(self, first_step: int):
-        """ParaView fields; a resumed run writes its steps into files of its own."""
-        from dolfinx import common
+    @property
+    def fields(self):
+        """The VTX field writer (None before the first state, False when none)."""
+        return self.recorder.fields
 
-        if self.out is None or not (self.scene.output["fields"] and common.has_adios2
-                                    and "vtx" in self.scene.output["formats"]):
-            return None
-        from fenics_kl.output.fields import FieldWriter
-
-        suffix = f"-from-step-{first_step}" if self.resume and first_step > 0 else ""
-        return FieldWriter(self.comm, self.out, self.model,
-                           self.scene.effects["geometric_nonlinearity"],
-                           modes=self.frequencies, suffix=suffix, u=self.u)
-
-    def _format_writers(self, first_step: int) -> list:
-        """Writers of ``[output] formats`` besides vtx (XDMF, VTU, revolved meridian); a
-        resumed run writes its steps into files of its own."""
-        formats = [f for f in self.scene.output["formats"] if f != "vtx"]
-        if self.out is None or not self.scene.output["fields"] or not formats:
-            return []
-        from fenics_kl.output.formats import format_writers
-
-        suffix = f"-from-step-{first_step}" if self.resume and first_step > 0 else ""
-        return format_writers(self.comm, self.out, self.model, formats, suffix, u=self.u)
+    @property
+    def meridian(self):
+        """The meridian samples' writer (axisymmetric model with plots; else None)."""
+        return self.recorder.meridian
 
     def show(self, state: State) -> None:
         """Put ``state``'s displacement into :attr:`u`, which the outputs read."""
-        self.problem.displacement(state, self.u)
+        self.recorder.show(state)
 
     def probe_values(self, state: State) -> dict[str, float]:
         """The probes at ``state``."""
@@ -206,7 +184,6 @@ class Run:
         path.csv, and (``checkpoint``) the summary."""
         started = time.perf_counter()
         state = State(x, load)
-        self._last = state.copy()
         row = {"step": step, "load": load, **self.probe_values(state)}
         if self.part_model:
             row["structure_load"] = load * self.structure_factor
@@ -219,21 +196,7 @@ class Run:
             self.summary["frequencies_hz"] = list(freqs)
         if extra:
             row.update(extra)
-        self.writer.add_row(row)
-        if self.fields is None:
-            self.fields = self._field_writer(step) or False
-        self.show(state)  # the displacement the writers below read
-        if self.fields:
-            self.fields.write(float(step), modes)
-        if self.formats is None:
-            self.formats = self._format_writers(step)
-        for writer in self.formats:
-            writer.write(load)
-        if self.meridian:
-            self.meridian.write(f"step {step}", step, load)
-            if modes is not None and self.scene.analysis == "modal":
-                self.meridian_modes(modes, load)
-                self.show(state)
+        self.recorder.write(step, state, row, modes)
         self.summary["steps"] = step
         self.summary["newton_iterations"] += iterations
         self.summary["probes"] = {p.name: row[p.name] for p in self.model.probes}
@@ -259,9 +222,9 @@ class Run:
     def displacement(self):
         """A copy of the displacement (a dolfinx Function) at the last recorded state
         (None before any)."""
-        if self._last is None:
+        if self.recorder.last is None:
             return None
-        return self.problem.displacement(self._last)
+        return self.problem.displacement(self.recorder.last)
 
     def wall_time(self) -> None:
         """``wall_time_s``: this run's wall time plus that of the runs it resumes."""
@@ -273,22 +236,11 @@ class Run:
     def checkpoint(self) -> None:
         """summary.json rewritten, path.csv and meridian.csv forced to disk."""
         self.wall_time()
-        self.writer.write_summary(self.summary)
-        self.writer.sync()
-        if self.meridian:
-            self.meridian.sync()
-
-    def meridian_modes(self, modes, load: float) -> None:
-        """Samples of each mode (as a displacement) in meridian.csv, labelled ``mode K``."""
-        for i, mode in enumerate(modes, start=1):
-            self.show(State(mode, load))
-            self.meridian.write(f"mode {i}", i, load)
+        self.recorder.checkpoint(self.summary)
 
     def finish(self, converged: bool) -> dict:
         if not self.restored:  # a resume that failed before restoring: leave the folder
-            self.writer.close()
-            if self.meridian:
-                self.meridian.close()
+            self.recorder.abandon()
             return self.summary
         self.summary["converged"] = converged
         self.wall_time()
@@ -296,32 +248,7 @@ class Run:
         timings["solve"] = max(0.0, time.perf_counter() - self.start - sum(timings.values()))
         self.summary["timings_s"] = timings
         log.debug("times: %s", ", ".join(f"{k} {v:.2f} s" for k, v in timings.items()))
-        self.writer.write_summary(self.summary)
-        self.writer.close()
-        if self.fields:
-            self.fields.close()
-        for writer in self.formats or []:
-            writer.close()
-        if self.meridian:
-            self.meridian.close()
-        if self.out is None:
-            return self.summary
-        if self.scene.output["plots"] and self.scene.model == "surface" and self._last:
-            from fenics_kl.output.plots import save_surface_state
-
-            self.show(self._last)
-            save_surface_state(self.out, self.model, u=self.u)
-        if self.scene.output["plots"] and self.comm.rank == 0:
-            from fenics_kl.output.plots import plot_deformed, plot_meridian, plot_results
-
-            columns = [c for c in self.writer.columns if c.endswith("_hz")]
-            plot_results(self.out, self.summary, self.writer.rows,
-                         [p.name for p in self.model.probes], columns)
-            if self.meridian:
-                plot_meridian(self.out, self.summary, self.writer.rows,
-                              [p.name for p in self.model.probes],
-                              self.scene.output["profiles"])
-            plot_deformed(self.out, self.summary)
+        self.recorder.close(self.summary)
         return self.summary
 
     def newton(self, x, load: float) -> newton.NewtonResult:
@@ -685,7 +612,7 @@ def run_buckling(run: Run) -> bool:
             run.show(State(mode, reference))
             run.fields.write(float(i), tensors=False)
     if run.meridian:
-        run.meridian_modes(result.modes, reference)
+        run.recorder.meridian_modes(result.modes, reference)
     for i, (mu, p) in enumerate(zip(result.multipliers, result.critical_loads, strict=True)):
         log.info("buckling mode %d: multiplier %.8g, critical load %.8g", i + 1, mu, p)
     if len(result.multipliers) == 0:
