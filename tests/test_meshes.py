@@ -255,3 +255,12 @@ def test_every_surface_kind_is_one_declaration_its_generator_can_take():
         arguments = inspect.signature(getattr(surfaces, spec.generator)).parameters
         assert set(spec.takes) <= set(spec.parameters), kind
         assert set(spec.takes) <= set(arguments), kind
+
+
+def test_every_meridian_kind_names_a_generator_of_meridians():
+    from fenics_kl.geometry import meridians
+    from fenics_kl.geometry.kinds import KINDS
+
+    for (model, kind), spec in KINDS.items():
+        if model == "axisymmetric":
+            assert callable(getattr(meridians, spec.generator)), kind

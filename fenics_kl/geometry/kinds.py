@@ -14,9 +14,10 @@ from fenics_kl.schema import Key, Real
 
 @dataclass(frozen=True)
 class GeometryKind:
-    """One kind: its scene keys, its boundaries' names and (surface model) the generator in
-    :mod:`fenics_kl.geometry.surfaces` that meshes it, with the keys it takes (the meridian
-    kinds are drawn by :func:`fenics_kl.geometry.meridians.from_scene`)."""
+    """One kind: its scene keys, its boundaries' names and its generator: a function of
+    :mod:`fenics_kl.geometry.surfaces` (surface model; called with the keys ``takes``) or of
+    :mod:`fenics_kl.geometry.meridians` (axisymmetric model; called with the validated
+    ``[geometry]`` table)."""
 
     model: str
     parameters: dict[str, Key]
@@ -48,19 +49,22 @@ FRACTION = {"fraction": Key(Real, None, above=0, maximum=1,
 
 KINDS: dict[tuple[str, str], GeometryKind] = {
     ("axisymmetric", "disk"): GeometryKind(
-        "axisymmetric", {"radius": Key(Real, above=0)}, ("edge",)
+        "axisymmetric", {"radius": Key(Real, above=0)}, ("edge",), "disk_of"
     ),
-    ("axisymmetric", "spherical_cap"): GeometryKind("axisymmetric", CAP, ("edge",)),
+    ("axisymmetric", "spherical_cap"): GeometryKind("axisymmetric", CAP, ("edge",),
+                                                    "spherical_cap_of"),
     ("axisymmetric", "cylinder"): GeometryKind(
         "axisymmetric",
         {"R": Key(Real, above=0), "L": Key(Real, above=0)},
         ("bottom", "top"),
+        "cylinder_of",
     ),
     ("axisymmetric", "meridian"): GeometryKind(
         "axisymmetric",
         {"points": Key(list, None, help="[[r, z], ...] along the meridian, r = 0 first for a pole"),
          "gmsh": Key(str, None, help=".geo/.msh file of a curve in the x-y plane (x = r, y = z)")},
         ("start", "end"),
+        "polyline_of",
     ),
 }
 

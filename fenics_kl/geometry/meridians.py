@@ -11,6 +11,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from fenics_kl.geometry.kinds import KINDS
+
 Meridian = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
@@ -115,21 +117,34 @@ def curve_points(path: str) -> list[list[float]]:
     return [position[n] for n in order]
 
 
+def disk_of(geometry: dict) -> Meridian:
+    return disk(geometry["radius"])
+
+
+def spherical_cap_of(geometry: dict) -> Meridian:
+    """The cap, with the dimple of ``[geometry] imperfection`` when given."""
+    imperfection = geometry.get("imperfection")
+    offset = None if imperfection is None else dimple(
+        imperfection["depth"], imperfection["width"] * geometry["a"])
+    return spherical_cap(geometry["R"], geometry["a"], offset)
+
+
+def cylinder_of(geometry: dict) -> Meridian:
+    return cylinder(geometry["R"], geometry["L"])
+
+
+def polyline_of(geometry: dict) -> Meridian:
+    """Through ``points``, or along the curve of the ``gmsh`` file."""
+    return polyline(geometry["points"] or curve_points(geometry["gmsh"]))
+
+
 def from_scene(geometry: dict) -> Meridian:
-    kind = geometry["kind"]
-    if kind == "disk":
-        return disk(geometry["radius"])
-    if kind == "spherical_cap":
-        imperfection = geometry.get("imperfection")
-        offset = None if imperfection is None else dimple(
-            imperfection["depth"], imperfection["width"] * geometry["a"])
-        return spherical_cap(geometry["R"], geometry["a"], offset)
-    if kind == "cylinder":
-        return cylinder(geometry["R"], geometry["L"])
-    if kind == "meridian":
-        points = geometry["points"] or curve_points(geometry["gmsh"])
-        return polyline(points)
-    raise ValueError(f"not a meridian geometry: {kind}")
+    """The meridian of a validated ``[geometry]`` table, by its kind's generator
+    (:mod:`fenics_kl.geometry.kinds`)."""
+    spec = KINDS.get(("axisymmetric", geometry["kind"]))
+    if spec is None:
+        raise ValueError(f"not a meridian geometry: {geometry['kind']}")
+    return globals()[spec.generator](geometry)
 
 
 #: which end of the meridian mesh each named boundary is (see models.axisymmetric tags)
