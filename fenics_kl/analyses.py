@@ -27,7 +27,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fenics_kl.models.assembly import primary_load_magnitude
-from fenics_kl.models.build import build_model
+from fenics_kl.models.build import analysis_error, build_model
 from fenics_kl.models.problem import ShellProblem
 from fenics_kl.observers import observers_for
 from fenics_kl.output.recorder import Recorder
@@ -86,12 +86,9 @@ class Run:
         self.observers = observers_for(scene, comm) if scene.analysis == "path" else []
         log.info("building the %s model of %s", scene.model, scene.name)
         self.model = build_model(scene, comm)
-        if scene.model == "surface":
-            from fenics_kl.models.surface import rigid_motion_error
-
-            error = rigid_motion_error(scene, self.model)
-            if error is not None:
-                raise error
+        error = analysis_error(scene, self.model)
+        if error is not None:
+            raise error
         self.timings = {"build": time.perf_counter() - self.start}
         log.info("compiling forms (seconds once cached; the first time on this machine "
                  "10-60 s for a surface model)...")

@@ -15,3 +15,14 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> ShellModel:
     from fenics_kl.models import surface
 
     return surface.build_model(scene, comm)
+
+
+def analysis_error(scene, model: ShellModel):
+    """Why the built ``model`` cannot serve ``scene``'s analysis (a one-line SceneError to
+    raise; None when it can): a surface model left free to move as a rigid body in a static,
+    path or buckling analysis (its tangent is singular)."""
+    if scene.model != "surface":
+        return None
+    from fenics_kl.models.surface import rigid_motion_error
+
+    return rigid_motion_error(scene, model)
