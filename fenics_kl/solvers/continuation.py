@@ -593,11 +593,12 @@ class Continuation:
 
     def _solve_corrector(
         self, constraint: _Constraint, x: PETSc.Vec, load: float, base: PathPoint | None = None,
-        ds: float = 0.0,
+        ds: float = 0.0, retry: bool = True,
     ) -> tuple[bool, int, PETSc.Vec, float, str]:
         """SNES on the augmented system from the guess ``(x, load)``. A corrector that ran
         out of iterations with chord steps (``chord``, ``chord_contraction``) is solved again
-        from the same guess by Newton's method before it counts as failed."""
+        from the same guess by Newton's method before it counts as failed (unless not
+        ``retry``)."""
         s = self.settings
         newton_only = base is None and s.chord_contraction is None
         while True:
@@ -615,7 +616,7 @@ class Continuation:
             except PETSc.Error as error:  # e.g. a MUMPS failure in the factorisation
                 return False, self._snes.getIterationNumber(), x, load, f"PETSc error {error}"
             reason = self._snes.getConvergedReason()
-            if newton_only or reason != PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT:
+            if newton_only or not retry or reason != PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT:
                 break
             newton_only, base = True, None  # the retry: Newton from the predictor
         x_new, load_new = system.split(y)
@@ -641,27 +642,61 @@ class Continuation:
             if slope == 0.0:
                 return None
             factor = ds / slope
-            constraint: _Constraint = _DisplacementControl(
-                self.problem, base, ds, s.control, self.u_scale
-            )
+        elif s.constraint == "cylindrical":
+            # step measured in displacement only: stretch the predictor accordingly
+            factor = ds / max(self.psi_u * self.problem.norm(t_u), 1e-300)
         else:
             factor = ds
-            psi_l = 0.0 if s.constraint == "cylindrical" else self.psi_l
-            if s.constraint == "cylindrical":
-                # step measured in displacement only: stretch the predictor accordingly
-                factor = ds / max(self.psi_u * self.problem.norm(t_u), 1e-300)
-            constraint = _Arclength(self.problem, base, ds, self.psi_u, psi_l)
         x = base.x.copy()
         x.axpy(factor, t_u)
         load = base.load + factor * t_l
-        return self._finish(base, constraint, x, load, ds, chord)
+        return self._finish(base, self._step_constraint(base, ds), x, load, ds, chord)
+
+    def correct_between(
+        self, base: PathPoint, a: tuple[PathPoint, float], b: tuple[PathPoint, float], ds: float
+    ) -> PathPoint | None:
+        """The point at (scaled) distance ``ds`` from ``base`` between the converged points
+        ``a`` and ``b`` of one step from ``base``, each given with its distance from ``base``.
+
+        The predictor is the cubic Hermite interpolant of the path through ``a`` and ``b``
+        (their states and unit tangents), so its error is of fourth order in their distance:
+        inside the bracket of a critical point, where the tangent is nearly singular and a
+        predictor along ``base``'s tangent strays (and Newton's method with it), the corrector
+        starts next to the path and converges in a few iterations, or fails at once (no
+        Newton retry: the caller has other points to try).
+        """
+        (point_a, s_a), (point_b, s_b) = a, b
+        chord = point_b.x.copy()
+        chord.axpy(-1.0, point_a.x)
+        secant = (chord, point_b.load - point_a.load)
+        h = math.sqrt(self.scaled_inner(secant, secant))
+        t = (ds - s_a) / (s_b - s_a)
+        h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
+        h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
+        x = point_a.x.copy()
+        x.scale(h00)
+        x.axpy(h01, point_b.x)
+        x.axpy(h10 * h, point_a.tangent[0])
+        x.axpy(h11 * h, point_b.tangent[0])
+        load = (h00 * point_a.load + h01 * point_b.load
+                + h * (h10 * point_a.tangent[1] + h11 * point_b.tangent[1]))
+        return self._finish(base, self._step_constraint(base, ds), x, load, ds, chord=False,
+                            retry=False)
+
+    def _step_constraint(self, base: PathPoint, ds: float) -> _Constraint:
+        """The constraint of a step of length ``ds`` from ``base`` (module docstring)."""
+        s = self.settings
+        if s.control is not None:
+            return _DisplacementControl(self.problem, base, ds, s.control, self.u_scale)
+        psi_l = 0.0 if s.constraint == "cylindrical" else self.psi_l
+        return _Arclength(self.problem, base, ds, self.psi_u, psi_l)
 
     def _finish(
         self, base: PathPoint, constraint: _Constraint, x: PETSc.Vec, load: float, ds: float,
-        chord: bool = True,
+        chord: bool = True, retry: bool = True,
     ) -> PathPoint | None:
         ok, iterations, x_new, load_new, self.last_reason = self._solve_corrector(
-            constraint, x, load, base if chord else None, ds
+            constraint, x, load, base if chord else None, ds, retry
         )
         if not ok:
             return None

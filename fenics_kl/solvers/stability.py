@@ -371,13 +371,17 @@ def locate_critical(
     value, mode = f_b, None
     ends = {0.0: (start, f_a), end.ds: (end, f_b)}  # converged points by arclength, values
     point: PathPoint | None = start
+    def between(s: float) -> PathPoint | None:  # predictor interpolated inside the bracket
+        a, b = (ends[bracket.a][0], bracket.a), (ends[bracket.b][0], bracket.b)
+        return continuation.correct_between(start, a, b, s)
+
     while evaluations < max_evaluations:
         s = bracket.trial()
-        point = continuation.correct(start, s)
+        point = between(s)
         evaluations += 1
         if point is None:
             s = bracket.midpoint()
-            point = continuation.correct(start, s)
+            point = between(s)
             evaluations += 1
             if point is None:
                 break

@@ -81,14 +81,24 @@ def symmetry_kink_energy(
     disc: ShellDiscretisation, u, material: Material, edges: EdgeSet, plane_normal, penalty,
     nonlinear: bool = True,
 ) -> ufl.Form:
-    """Nitsche condition for a symmetry edge: kink against the mirror image of the shell."""
+    """Nitsche condition for a symmetry edge: the shell's rotation out of its symmetric
+    position, half its kink against its mirror image.
+
+    The model is half of a symmetric structure, so its share of the whole structure's edge
+    term on the plane, ``1/2 ({M} c + alpha D / (2 h) c^2)`` with the mirror kink ``c``, is
+    ``M theta + alpha D / h theta^2`` with ``theta = c / 2``: the clamped edge's term with
+    ``theta`` for its kink (twice its penalty). With ``c`` in place of ``theta`` the
+    consistency term would count the moment twice and the symmetry hold only through the
+    penalty, to first order in h.
+    """
     q = _side_quantities(disc, u, material, nonlinear)
     mirror = ufl.Identity(3) - 2 * ufl.outer(plane_normal, plane_normal)
     current = kinematics.kink_angle(q["conormal"], q["normal"], mirror * q["normal"])
     reference = kinematics.kink_angle(q["conormal_ref"], q["normal_ref"], mirror * q["normal_ref"])
     if not nonlinear:
         current = reference + linearise(current, u)
-    return _edge_energy(q["moment"], current - reference, material, edges, penalty)
+    theta = 0.5 * (current - reference)
+    return _edge_energy(q["moment"], theta, material, edges, 2 * penalty)
 
 
 def linearise(expression, u: fem.Function):
