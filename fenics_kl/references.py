@@ -289,8 +289,9 @@ def measured(entry: dict, summary: dict, rows: list[dict[str, float]]) -> float:
         return float(row[probe])
     if read == "load":
         return float(summary["load"])
-    if read == "limit_load":
-        return float(kth(limits, "limit points")["load"])
+    if read == "limit_load":  # of the whole structure (a symmetric part's structure_load)
+        limit = kth(limits, "limit points")
+        return float(limit.get("structure_load", limit["load"]))
     if read == "limit_probe":
         return float(kth(limits, "limit points")["probes"][probe])
     if read == "limit_count":

@@ -101,9 +101,13 @@ def upper_limit_over_p_cl(summary: dict, scene) -> float:
 
 
 def first_limit_over_3000(summary: dict, scene) -> float:
-    """The first limit load along the path in units of 3000 N (the published normalisation)."""
+    """The whole structure's first limit load along the path (a part model's
+    ``structure_load``) in units of 3000 N (the published normalisation)."""
     limits = [p for p in summary["limit_points"] if p["kind"] == "limit"]
-    return min(limits, key=lambda p: p["step"])["load"] / 3000.0 if limits else math.nan
+    if not limits:
+        return math.nan
+    first = min(limits, key=lambda p: p["step"])
+    return first.get("structure_load", first["load"]) / 3000.0
 
 
 QUANTITIES = {

@@ -307,7 +307,7 @@ def test_inclined_user_plane_is_refused_in_one_line(tmp_path):
 #: a quarter of a disk of radius 1 in z = 0, second-order triangles (curved rim)
 QUARTER_DISK = """
 SetFactory("Built-in");
-Point(1) = {0, 0, 0, 0.125}; Point(2) = {1, 0, 0, 0.125}; Point(3) = {0, 1, 0, 0.125};
+Point(1) = {0, 0, 0, 0.0625}; Point(2) = {1, 0, 0, 0.0625}; Point(3) = {0, 1, 0, 0.0625};
 Line(1) = {1, 2}; Circle(2) = {2, 1, 3}; Line(3) = {3, 1};
 Curve Loop(1) = {1, 2, 3}; Plane Surface(1) = {1};
 Physical Curve("cut_y") = {1}; Physical Curve("rim") = {2}; Physical Curve("cut_x") = {3};
@@ -324,7 +324,9 @@ def test_symmetry_on_user_boundaries_gives_the_clamped_plate(tmp_path):
     summary, _ = user_run(tmp_path, QUARTER_DISK, 'cut_x = "symmetry"\ncut_y = "symmetry"\n'
                           'rim = "clamped"', pressure=q, check=True)
     assert summary["converged"], summary.get("error")
-    # P2 on h = a/8, curved (second-order) rim: 4.6e-4 off (seen); asserted to 0.5%
+    # P2 on h = a/16, curved (second-order) rim: the discretisation error of the whole and of
+    # the quarter plate (geometry kind circular_plate, P2) falls at second order, -0.9 %,
+    # -0.24 %, -0.06 % at h = a/8, a/16, a/32 (measured): asserted to 0.5 % at a/16
     assert summary["probes"]["w"] == pytest.approx(q * a**4 / (64 * D), rel=5e-3)
     assert summary["structure_fraction"] == 0.25
 

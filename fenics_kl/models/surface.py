@@ -567,6 +567,8 @@ def check_point_load(V: fem.FunctionSpace, position, force, dirichlet, where: st
                         if local * bs <= d < (local + 1) * bs})
         found = (float(best), coordinates[local].tolist(), size, fixed)
     distance, node, size, fixed = comm.bcast(found, root=winner)
+    # round-off of the mesh map (e.g. 1e-15 for a zero coordinate) printed as 0
+    node = np.where(np.abs(node) <= 1e-12 * np.abs(node).max(), 0.0, node)
     node_text = "[" + ", ".join(f"{c:.6g}" for c in node) + "]"
     tolerance = POINT_LOAD_TOLERANCE * size
     if distance > tolerance:

@@ -38,10 +38,9 @@ def scene(name: str) -> dict:
     return tomllib.loads((ROOT / "scenes" / f"{name}.toml").read_text())
 
 
-def roof_force_scale(data: dict) -> float:
-    """The magnitude of the hinged roof scene's point force: the unit of its published limit."""
-    force = data["loads"]["point"][0]["force"]
-    return sum(f * f for f in force) ** 0.5
+#: the force unit of the hinged roof's published limit (Sze, Liu & Lo 2004: P / 3000 N), on
+#: the whole roof (the shipped scene models a quarter: its structure_load is the whole one)
+ROOF_FORCE_UNIT = 3000.0
 
 
 def reference(problem: str) -> tuple[float, str, str]:
@@ -50,7 +49,7 @@ def reference(problem: str) -> tuple[float, str, str]:
     entry = PROBLEMS[problem]
     value = entry.reference
     if problem == "hinged-roof":
-        value *= roof_force_scale(scene(entry.scene))
+        value *= ROOF_FORCE_UNIT
         return value, entry.source, "first limit load [N]"
     return value, entry.source, entry.quantity
 
