@@ -12,7 +12,7 @@ __version__ = "0.1.0"
 
 #: names re-exported from fenics_kl.api, imported when first used (``import fenics_kl``
 #: alone initialises neither MPI nor PETSc)
-_API = ("load", "run", "Result", "Point", "Scene", "SceneError")
+_API = ("load", "run", "report", "Result", "Point", "Scene", "SceneError", "ReportError")
 __all__ = [*_API, "__version__"]
 
 

@@ -304,17 +304,21 @@ class Run:
 
             self.problem.set_state(*self._last)
             save_surface_state(self.out, self.model)
+        if self.comm.rank == 0:
+            from fenics_kl.output.plots import save_scene
+
+            save_scene(self.out, self.scene)  # units and references for pictures, report
         if self.scene.output["plots"] and self.comm.rank == 0:
             from fenics_kl.output.plots import plot_deformed, plot_meridian, plot_results
 
             columns = [c for c in self.writer.columns if c.endswith("_hz")]
             plot_results(self.out, self.summary, self.writer.rows,
-                         [p.name for p in self.model.probes], columns)
+                         [p.name for p in self.model.probes], columns, scene=self.scene)
             if self.meridian:
                 plot_meridian(self.out, self.summary, self.writer.rows,
                               [p.name for p in self.model.probes],
-                              self.scene.output["profiles"])
-            plot_deformed(self.out, self.summary)
+                              self.scene.output["profiles"], scene=self.scene)
+            plot_deformed(self.out, self.summary, scene=self.scene)
         return self.summary
 
     def newton(self, x, load: float) -> newton.NewtonResult:

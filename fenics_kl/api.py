@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
+from fenics_kl.output.report import ReportError
 from fenics_kl.scene import Scene, SceneError, load_scene, parse_scene
 
 #: the scene ``fenics-kl run`` computes when given none
@@ -97,6 +98,12 @@ class Result:
     @property
     def converged(self) -> bool:
         return bool(self.summary.get("converged"))
+
+    def report(self, out: str | Path | None = None) -> Path:
+        """Write the one-page report of this run's folder (:func:`report`)."""
+        if self.out is None:
+            raise ValueError("this run wrote no folder (run it with out=DIR) to report on")
+        return report(self.out, out)
 
 
 def run(scene: Scene | str | Path | Mapping, out: str | Path | None = None, *,
@@ -208,6 +215,17 @@ class _AtLeast(logging.Filter):
         return record.levelno >= self.level
 
 
+def report(folder: str | Path, out: str | Path | None = None) -> Path:
+    """Write the one-page markdown report of a results folder (``out``, default
+    ``folder/report.md``: the pictures, status, time, DOFs, a critical-point table and the
+    scene's references against the computed values) from the files the run wrote; returns
+    its path. Raises :class:`ReportError` (one line naming the path) for a folder that is
+    not a run's results, or an ``out`` that is not a report it wrote (left untouched)."""
+    from fenics_kl.output.report import write_report
+
+    return write_report(folder, out)
+
+
 def columns(rows: list[dict[str, float]], names: list[str] | None = None) -> dict[str, np.ndarray]:
     """Rows (dicts) as one numpy array per column (NaN where a row lacks the column)."""
     names = names if names is not None else list(dict.fromkeys(k for r in rows for k in r))
@@ -243,4 +261,4 @@ def _from_folder(out: Path, summary: dict, why: str, comm: MPI.Comm) -> Result:
                   out=out, nothing_to_do=why, rows=rows)
 
 
-__all__ = ["Point", "Result", "Scene", "SceneError", "load", "run"]
+__all__ = ["Point", "ReportError", "Result", "Scene", "SceneError", "load", "report", "run"]

@@ -1,5 +1,6 @@
-"""Command line: ``fenics-kl run [SCENE] [--out DIR] [--set KEY=VALUE ...]`` and
-``fenics-kl describe SCENE``: a thin layer over the Python API (:mod:`fenics_kl.api`).
+"""Command line: ``fenics-kl run [SCENE] [--out DIR] [--set KEY=VALUE ...]``,
+``fenics-kl describe SCENE`` and ``fenics-kl report DIR [--out FILE]`` (the one-page report of
+a results folder): a thin layer over the Python API (:mod:`fenics_kl.api`).
 
 ``--set material.thickness=1e-3`` changes one scene value by its key path (as
 ``Scene.with_values`` does; repeatable), the value read as a TOML literal (``1e-3``,
@@ -8,9 +9,11 @@
 Exit codes: 0 done (also a resume with nothing left to do); 1 the analysis failed, or the
 output folder was refused (in use by another run, holding other results, no resumable state
 for this scene), with nothing written; 2 bad input: one line on stderr naming the file, the
-key and what is allowed, no traceback; 3 a path run reached ``max_steps`` before the stop
-criterion its scene asks for (its results are complete up to there: raise ``max_steps`` and
-``--resume``); 130 interrupted (a first Ctrl-C stops a path run after its current step).
+key and what is allowed, no traceback (``report``: the folder is no run's results, or the
+report file exists and is not one it wrote; one line naming the path); 3 a path run reached
+``max_steps`` before the stop criterion its scene asks for (its results are complete up to
+there: raise ``max_steps`` and ``--resume``); 130 interrupted (a first Ctrl-C stops a path run
+after its current step).
 """
 
 from __future__ import annotations
@@ -43,6 +46,10 @@ def _parser() -> argparse.ArgumentParser:
     level.add_argument("-q", "--quiet", action="store_true", help="errors only")
     level.add_argument("-v", "--verbose", action="store_true",
                        help="every step, Newton (SNES) iterations and time per phase")
+    report = commands.add_parser("report", help="a one-page report (markdown) of a results "
+                                 "folder, from the files the run wrote")
+    report.add_argument("directory", metavar="DIR", help="the results folder of a run")
+    report.add_argument("--out", default=None, help="the report file (default DIR/report.md)")
     describe = commands.add_parser("describe", help="what a scene builds, without solving")
     describe.add_argument("scene", nargs="?")
     describe.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
@@ -135,6 +142,14 @@ def main(argv: list[str] | None = None) -> int:
     from fenics_kl.analyses import AnalysisError
     from fenics_kl.output.state import FolderError, ResumeError
 
+    if args.command == "report":
+        try:
+            written = api.report(args.directory, args.out)
+        except api.ReportError as error:
+            _error(error)
+            return 2
+        print(written)
+        return 0
     try:
         if args.command == "run" and args.resume is not None:
             if args.overwrite:

@@ -82,6 +82,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "analysis": Key(str, "static", choices=ANALYSES),
         "description": Key(str, ""),
         "reference": Key(str, "", help="the independent reference the scene is checked against"),
+        "units": Key(str, "m N", help="units of the scene's numbers, 'LENGTH FORCE' (e.g. "
+                     "\"mm N\"), or \"consistent\" (unnamed): labels of pictures and report"),
     },
     "mesh": {
         "elements": Key(int, None, minimum=1, help="meridian elements (axisymmetric)"),
@@ -325,6 +327,9 @@ def parse_scene(data: dict, path: str = "<scene>") -> Scene:
     }
     head = tables["scene"]
     model, analysis = head["model"], head["analysis"]
+    if head["units"] != "consistent" and len(head["units"].split()) != 2:
+        raise SceneError(f"{prefix}scene.units: {head['units']!r}: expected 'LENGTH FORCE' "
+                         "(e.g. \"m N\", \"mm N\") or \"consistent\"")
     geometry = validate_geometry(f"{prefix}geometry.", data["geometry"], model,
                                  tables["material"], Path(path).parent)
 

@@ -27,7 +27,8 @@ RESULT_MARKERS = ("summary.json", "path.csv", "state")
 #: what ``--overwrite`` removes before a new run (everything a run writes that the new run
 #: might not write again: the resume state, a resumed run's own field files, the samples)
 RESULT_PATTERNS = ("summary.json", "summary.json.partial", "path.csv", "meridian.csv",
-                   "deformed.npz", "state", "fields-from-step-*.bp", "resultants-from-step-*.bp")
+                   "deformed.npz", "scene.json", "state", "fields-from-step-*.bp",
+                   "resultants-from-step-*.bp")
 
 
 def holds_results(directory: str | Path) -> bool:
