@@ -140,8 +140,16 @@ def display_unit(unit: str | None, values) -> tuple[float, str | None]:
 
 
 def with_unit(name: str, unit: str | None) -> str:
-    """``name [unit]`` (``name`` alone for consistent units)."""
-    return f"{name} [{unit}]" if unit else f"{name} (consistent units)"
+    """``name [unit]`` (``name`` alone for consistent units: the title says so)."""
+    return f"{name} [{unit}]" if unit else name
+
+
+def _title(context: Context, text: str) -> str:
+    """A title, saying when the scene's numbers are in consistent (unnamed) units."""
+    if context.units.length is None:
+        return text + (" (consistent units)" if context.missing is None else
+                       " (units unknown)")
+    return text
 
 
 @dataclass
@@ -345,7 +353,7 @@ def _load_probe(directory, summary, context, rows, name, loads, factor, points, 
     _references_on_path(ax, context, name, factor, scale, x_scale, load_unit)
     ax.set_xlabel(with_unit(name, x_unit))
     ax.set_ylabel(load_label)
-    ax.set_title(f"{summary['scene']}: load path")
+    ax.set_title(_title(context, f"{summary['scene']}: load path"))
     ax.grid(alpha=0.3)
     _normalised_axis(ax, context, scale)
     _legend(ax, outside=True)
@@ -401,8 +409,8 @@ def _frequencies(directory, summary, context, rows, columns, loads, factor, poin
         ax.set_ylabel("frequency [Hz] (negative: imaginary)")
         ax.grid(alpha=0.3)
         _legend(ax)
-    fig.suptitle(f"{summary['scene']}: lowest frequencies along the path "
-                 "(dashed: critical points)")
+    fig.suptitle(_title(context, f"{summary['scene']}: lowest frequencies along the path "
+                        "(dashed: critical points)"))
     return _save(fig, Path(directory) / "frequencies.png")
 
 
@@ -530,7 +538,7 @@ def plot_meridian(directory: Path, summary: dict, rows: list[dict], probes: list
         right.grid(alpha=0.3)
         right.set_title("states on the path")
         _normalised_axis(right, context, scale)
-    fig.suptitle(f"{summary['scene']}: deformation sequence")
+    fig.suptitle(_title(context, f"{summary['scene']}: deformation sequence"))
     path = _save(fig, Path(directory) / "meridian-profiles.png")
     written.append(path)
 
@@ -553,7 +561,7 @@ def plot_meridian(directory: Path, summary: dict, rows: list[dict], probes: list
         ax.set_ylabel(with_unit(name, res_unit) + " (solid: meridional, dashed: hoop)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=FONT - 2)
-    fig.suptitle(f"{summary['scene']}: stress resultants along the meridian")
+    fig.suptitle(_title(context, f"{summary['scene']}: stress resultants along the meridian"))
     path = _save(fig, Path(directory) / "meridian-resultants.png")
     written.append(path)
     return written
@@ -596,24 +604,31 @@ SPLIT_P2 = ((0, 5, 4), (1, 3, 5), (2, 4, 3), (3, 4, 5))
 
 def save_surface_state(directory: Path, model) -> Path | None:
     """``deformed.npz``: points, triangles and displacements of the surface model's current
-    state (serial runs: the mesh is not gathered across ranks). On a curved (degree >= 2)
-    mesh the displacement is interpolated into P2 and each triangle split in four through its
-    edge nodes, which lie on the curved surface."""
+    state (serial runs: the mesh is not gathered across ranks). The points are the reference
+    surface field ``X`` (curved: exact at its nodes, on affine cells too); a model of degree
+    >= 2 is drawn in P2, each triangle split in four through its edge nodes."""
     from dolfinx import fem
 
     msh = model.u.function_space.mesh
     if msh.comm.size > 1 or msh.topology.dim != 2:
         return None
-    degree = 2 if msh.geometry.cmap.degree >= 2 else 1
+    reference = getattr(getattr(model, "disc", None), "X", None)
+    own = model.u.function_space.element.basix_element.degree
+    degree = 2 if own >= 2 else 1
     space = fem.functionspace(msh, ("Lagrange", degree, (3,)))
     u = fem.Function(space)
     u.interpolate(model.u)
+    if reference is not None:
+        X = fem.Function(space)
+        X.interpolate(reference)
+        points = X.x.array.reshape(-1, 3)
+    else:
+        points = space.tabulate_dof_coordinates()
     cells = np.asarray(space.dofmap.list)
     triangles = (cells if degree == 1
                  else np.concatenate([cells[:, list(t)] for t in SPLIT_P2]))
     path = Path(directory) / "deformed.npz"
-    np.savez(path, points=space.tabulate_dof_coordinates(), triangles=triangles,
-             displacement=u.x.array.reshape(-1, 3))
+    np.savez(path, points=points, triangles=triangles, displacement=u.x.array.reshape(-1, 3))
     return path
 
 
@@ -642,20 +657,21 @@ def plot_deformed(directory: Path, summary: dict, scene=None,
     ax = fig.add_subplot(projection="3d")
     colour = np.linalg.norm(u, axis=1)[triangles].mean(axis=1) / u_scale
     norm = plt.Normalize(colour.min(), colour.max())
+    fine = len(triangles) > 1500  # edges drawn on coarse meshes only (else they hide the colour)
     ax.add_collection3d(Poly3DCollection(x[triangles], facecolors=plt.cm.viridis(norm(colour)),
-                                         edgecolor="0.3", linewidth=0.15))
+                                         edgecolor="none" if fine else "0.3",
+                                         linewidth=0.0 if fine else 0.15))
     low, high = x.min(axis=0), x.max(axis=0)
     extent = high - low
     shown = np.maximum(extent, 0.2 * extent.max())  # a flat direction at least 1/5 of the box
     stretch = shown / np.where(extent > 0, extent, 1.0)
-    centre = 0.5 * (low + high)
-    ax.set(xlim=(centre[0] - shown[0] / 2, centre[0] + shown[0] / 2),
-           ylim=(centre[1] - shown[1] / 2, centre[1] + shown[1] / 2),
-           zlim=(low[2], low[2] + shown[2]))
+    pad = 1e-6 * extent.max()  # the limits are the data's: a flat direction is stretched
+    ax.set(xlim=(low[0] - pad, high[0] + pad), ylim=(low[1] - pad, high[1] + pad),
+           zlim=(low[2] - pad, high[2] + pad))
     ax.set_box_aspect(shown)
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_major_locator(MaxNLocator(4))
-    ax.view_init(elev=28, azim=-60)
+    ax.view_init(elev=28, azim=_azimuth(X, u))
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, shrink=0.6,
                  pad=0.16, label=with_unit("|u|", u_unit))
     load_unit = context.load_unit()
@@ -664,13 +680,23 @@ def plot_deformed(directory: Path, summary: dict, scene=None,
              *(f"{a} drawn x {s:.3g}" for a, s in zip("xyz", stretch, strict=True)
                if s > 1.01)]
     notes = [n for n in notes if n]
-    ax.set_title(f"{summary['scene']}: {context.load_name()} "
-                 f"{_short(summary.get('load', 0.0), l_factor, l_unit_load)}"
+    ax.set_title(_title(context, f"{summary['scene']}: {context.load_name()} "
+                        f"{_short(summary.get('load', 0.0), l_factor, l_unit_load)}")
                  + (f"\n({', '.join(notes)})" if notes else ""))
     ax.set_xlabel(with_unit("x", l_unit), labelpad=8)
     ax.set_ylabel(with_unit("y", l_unit), labelpad=8)
     ax.set_zlabel(with_unit("z", l_unit), labelpad=8)
     return [_save(fig, Path(directory) / "deformed.png", tight=False)]
+
+
+def _azimuth(X: np.ndarray, u: np.ndarray) -> float:
+    """The view's azimuth [degrees]: from the side of the largest displacement when it lies
+    off the centre (e.g. a vault's free edge, else hidden behind the crown), else -60."""
+    centre = 0.5 * (X.min(axis=0) + X.max(axis=0))
+    offset = X[np.argmax(np.linalg.norm(u, axis=1))] - centre
+    if np.hypot(offset[0], offset[1]) < 0.1 * np.ptp(X, axis=0).max():
+        return -60.0
+    return float(np.degrees(np.arctan2(offset[1], offset[0])))
 
 
 # -- a results folder ------------------------------------------------------------------------
