@@ -13,6 +13,7 @@ import shutil
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import SCENES, fenics_kl, read_results
 
@@ -300,3 +301,26 @@ def test_deformed_picture_has_units_and_readable_ticks(tmp_path, figures):
         ticks = [t for t in axis.get_majorticklocs() if low <= t <= high]
         assert 2 <= len(ticks) <= 5
     assert "force P 1.234 kN" in ax.get_title()
+
+
+def test_the_elastica_is_drawn_as_the_reference_curve(tmp_path, figures):
+    """A scene whose reference is the elastica gets the closed-form curve on its load-tip
+    plots: it starts at P_cr = pi^2 E b h^3 / 12 / (4 L^2) (per unit width) with no tip
+    deflection, and its load grows with the deflection (the elastica is stable)."""
+    from fenics_kl.output.plots import plot_results
+
+    strip = scene_of("elastica-branch")
+    m, g = strip.material, strip.geometry
+    p_cr = math.pi**2 * m["E"] * g["b"] * m["thickness"] ** 3 / 12 / (4 * g["L"] ** 2)
+    rows = [{"step": 0, "load": 0.0, "ux_tip": 0.0, "uz_tip": 0.0, "negative_eigenvalues": 0},
+            {"step": 1, "load": 3.0, "ux_tip": -3.0, "uz_tip": -6.0, "negative_eigenvalues": 0}]
+    summary = {"scene": strip.name, "model": "surface", "analysis": "path",
+               "limit_points": []}
+    plot_results(tmp_path, summary, rows, ["ux_tip", "uz_tip"], [], scene=strip)
+    for name, sign in (("load-uz_tip.png", -1.0), ("load-ux_tip.png", -1.0)):
+        ax = figures[name].axes[0]
+        (curve,) = labelled(ax, "reference: elastica")
+        x, y = curve.get_xdata(), curve.get_ydata()
+        assert x[0] == 0.0 and math.isclose(y[0], p_cr, rel_tol=1e-12)
+        assert (np.diff(y) > 0).all() and (sign * x[1:] > 0).all(), name
+    assert ax.get_ylabel() == "line load q" and "consistent units" in ax.get_title()

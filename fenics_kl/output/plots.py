@@ -167,6 +167,8 @@ class Context:
     description: str = ""
     #: why the scene's data is unknown (no scene.json, ...), or None
     missing: str | None = None
+    #: the validated scene (None when unknown)
+    scene: Any = None
 
     @classmethod
     def of(cls, scene) -> Context:
@@ -186,7 +188,8 @@ class Context:
                 continue
             entries.append({"name": name, **entry, "expected": expected,
                             "source": references.source(entry)})
-        return cls(Units.of(scene), scene.primary_load, p_cl, entries, scene.description)
+        return cls(Units.of(scene), scene.primary_load, p_cl, entries, scene.description,
+                   scene=scene)
 
     def load_unit(self) -> str | None:
         return self.units.load(self.load_kind)
@@ -326,12 +329,14 @@ def _load_probe(directory, summary, context, rows, name, loads, factor, points, 
     x_scale, x_unit = display_unit(context.probe_unit(), x_values)
     runs, known = _segments(rows, points, name, loads, factor)
     labelled = set()
+    few = len(rows) <= 30  # static load steps, short paths: the states themselves shown
     for xs, ys, state in runs:
         label, style, colour = STATES[state]
         if not known:
-            label = "path (stability not computed)"
+            label = ("computed states" if summary.get("analysis") != "path"
+                     else "path (stability not computed)")
         ax.plot(np.asarray(xs) / x_scale, np.asarray(ys) / scale, style, lw=1.6, color=colour,
-                label=None if label in labelled else label)
+                marker="o" if few else None, ms=4, label=None if label in labelled else label)
         labelled.add(label)
     _, load_unit = display_unit(context.load_unit(), loads)
     for k, point in enumerate(points):
@@ -350,7 +355,7 @@ def _load_probe(directory, summary, context, rows, name, loads, factor, points, 
         ax.plot(x, y, marker, color=colour, ms=8, mec="k", mew=0.6, label=text, zorder=5)
         ax.annotate(point["tag"], (x, y), textcoords="offset points", zorder=6,
                     xytext=(7, 6 if k % 2 == 0 else -14), fontsize=FONT, fontweight="bold")
-    _references_on_path(ax, context, name, factor, scale, x_scale, load_unit)
+    _references_on_path(ax, context, name, factor, scale, x_scale, load_unit, rows)
     ax.set_xlabel(with_unit(name, x_unit))
     ax.set_ylabel(load_label)
     ax.set_title(_title(context, f"{summary['scene']}: load path"))
@@ -360,9 +365,46 @@ def _load_probe(directory, summary, context, rows, name, loads, factor, points, 
     return _save(fig, Path(directory) / f"load-{name}.png")
 
 
-def _references_on_path(ax, context, probe, factor, scale, x_scale, load_unit) -> None:
-    """The scene's reference loads (dotted lines) and reference probe values at loads
-    (crosses) on a load-probe plot."""
+def elastica_curve(scene, component: str, sign: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The cantilever elastica (:func:`fenics_kl.references.elastica`) as (tip displacement,
+    load) of the scene's strip: ``uz`` the tip deflection (on the side the run buckled to),
+    ``ux`` minus the shortening; None for another component."""
+    from fenics_kl import references
+
+    k = np.linspace(0.0, 0.8, 200)
+    ratio, deflection, shortening = np.array([references.elastica(v) for v in k]).T
+    length = scene.geometry["L"]
+    values = {"uz": sign * deflection * length, "ux": -shortening * length}.get(component)
+    if values is None:
+        return None
+    return values, ratio * references.euler_cantilever_load(scene)
+
+
+#: reference curves by the ``[reference]`` value that names their closed form:
+#: f(scene, probe component, sign of the computed probe) -> (probe values, loads) or None
+REFERENCE_CURVES = {"elastica.critical_load": (elastica_curve, "elastica (Timoshenko & Gere)")}
+
+
+def _references_on_path(ax, context, probe, factor, scale, x_scale, load_unit,
+                        rows=()) -> None:
+    """The scene's reference loads (dotted lines), reference probe values at loads (crosses)
+    and reference curves (:data:`REFERENCE_CURVES`) on a load-probe plot."""
+    scene = context.scene
+    component = scene.probes.get(probe, {}).get("component") if scene is not None else None
+    drawn = set()
+    for ref in context.references:
+        name = ref["value"] if isinstance(ref["value"], str) else None
+        if name not in REFERENCE_CURVES or name in drawn or component is None:
+            continue
+        function, label = REFERENCE_CURVES[name]
+        last = next((r[probe] for r in reversed(list(rows)) if probe in r), 1.0)
+        curve = function(scene, component, -1.0 if last < 0 else 1.0)
+        if curve is not None and component != "uz":  # a probe's scale (uz: the run's side)
+            curve = (curve[0] * scene.probes[probe].get("scale", 1.0), curve[1])
+        if curve is not None:
+            drawn.add(name)
+            ax.plot(curve[0] / x_scale, curve[1] * factor / scale, "-", color="0.2", lw=3,
+                    alpha=0.3, zorder=1, label=f"reference: {label}")
     crosses = []
     for ref in context.references:
         if ref["read"] in ("limit_load", "bifurcation_load"):
@@ -375,7 +417,7 @@ def _references_on_path(ax, context, probe, factor, scale, x_scale, load_unit) -
     if crosses:
         xs, ys = zip(*crosses, strict=True)
         ax.plot(xs, ys, "x", color="k", ms=8, mew=1.5, zorder=6,
-                label=f"reference values ({len(crosses)})")
+                label=f"reference values at their loads ({len(crosses)} [reference] entries)")
 
 
 def _frequencies(directory, summary, context, rows, columns, loads, factor, points, scale,
@@ -419,11 +461,14 @@ def _harmonics(directory, summary, context, rows, columns, loads, points, scale,
     fig, ax = plt.subplots(figsize=(7.5, 5.2))
     colours = plt.cm.viridis(np.linspace(0, 0.95, len(columns)))
     x = np.asarray(loads) / scale
+    critical_n = next((p["n"] for p in points if p["tag"] == "H1"), None)
     for column, colour in zip(columns, colours, strict=True):
         values = np.array([r.get(column, math.nan) for r in rows])
         first = values[0] if values[0] else 1.0
-        ax.plot(x, values / first, "-", color=colour, lw=1.2,
-                label=f"n = {column.removeprefix('omega2_n')}")
+        n = int(column.removeprefix("omega2_n"))
+        ax.plot(x, values / first, "-", color="tab:green" if n == critical_n else colour,
+                lw=2.8 if n == critical_n else 1.0, zorder=4 if n == critical_n else 2,
+                label=f"n = {n}" + (" (first to cross)" if n == critical_n else ""))
     ax.axhline(0.0, color="k", lw=0.8)
     _, unit = display_unit(context.load_unit(), loads)
     for point in points:
@@ -445,6 +490,10 @@ def _harmonics(directory, summary, context, rows, columns, loads, points, scale,
     low = min(0.0, np.nanmin([r.get(c, 0.0) / (rows[0].get(c) or 1.0)
                               for r in rows for c in columns]))
     ax.set_ylim(max(low, -0.3), 1.15)
+    if context.p_cl is not None:
+        ratio = scale / context.p_cl
+        top = ax.secondary_xaxis("top", functions=(lambda v: v * ratio, lambda r: r / ratio))
+        top.set_xlabel("p / p_cl")
     ax.set_xlabel(load_label)
     ax.set_ylabel("ω²_n / ω²_n(first state)")
     ax.set_title(f"{summary['scene']}: harmonic check (a zero crossing is a bifurcation)")
