@@ -215,15 +215,26 @@ class _AtLeast(logging.Filter):
         return record.levelno >= self.level
 
 
-def report(folder: str | Path, out: str | Path | None = None) -> Path:
+def report(folder: str | Path, out: str | Path | None = None, *,
+           comm: MPI.Comm = MPI.COMM_WORLD) -> Path:
     """Write the one-page markdown report of a results folder (``out``, default
     ``folder/report.md``: the pictures, status, time, DOFs, a critical-point table and the
     scene's references against the computed values) from the files the run wrote; returns
     its path. Raises :class:`ReportError` (one line naming the path) for a folder that is
-    not a run's results, or an ``out`` that is not a report it wrote (left untouched)."""
+    not a run's results, or an ``out`` that is not a report it wrote (left untouched).
+    Collective under MPI: rank 0 writes, every rank gets the path or the error."""
     from fenics_kl.output.report import write_report
 
-    return write_report(folder, out)
+    written, error = None, None
+    if comm.rank == 0:
+        try:
+            written = write_report(folder, out)
+        except ReportError as failure:
+            error = str(failure)
+    written, error = comm.bcast((written, error), root=0)
+    if error is not None:
+        raise ReportError(error)
+    return written
 
 
 def columns(rows: list[dict[str, float]], names: list[str] | None = None) -> dict[str, np.ndarray]:

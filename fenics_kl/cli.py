@@ -148,7 +148,10 @@ def main(argv: list[str] | None = None) -> int:
         except api.ReportError as error:
             _error(error)
             return 2
-        print(written)
+        from mpi4py import MPI
+
+        if MPI.COMM_WORLD.rank == 0:
+            print(written)
         return 0
     try:
         if args.command == "run" and args.resume is not None:

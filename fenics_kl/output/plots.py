@@ -319,7 +319,8 @@ def _normalised_axis(ax, context: Context, scale: float) -> None:
 
 
 def _short(value: float, scale: float, unit: str | None) -> str:
-    return f"{value / scale:#.4g}".rstrip(".") + (f" {unit}" if unit else "")
+    text = "0" if value == 0 else f"{value / scale:#.4g}".rstrip(".")
+    return text + (f" {unit}" if unit else "")
 
 
 def _load_probe(directory, summary, context, rows, name, loads, factor, points, scale,
@@ -599,12 +600,14 @@ def plot_meridian(directory: Path, summary: dict, rows: list[dict], probes: list
              else (None, None))
     fig, axes = plt.subplots(1, 2, figsize=(12, 5))
     for ax, name, res_unit in zip(axes, ("N", "M"), units, strict=True):
+        r_scale, res_unit = display_unit(res_unit, [v for label in shown for part in ("ss", "tt")
+                                                    for v in states[label][f"{name}_{part}"]])
         for label in dict.fromkeys(shown):
             state = states[label]
-            ax.plot(np.asarray(state["s"]) / l_scale, state[f"{name}_ss"], "-",
-                    color=colours[label], label=f"{letters[label]}: {label}")
-            ax.plot(np.asarray(state["s"]) / l_scale, state[f"{name}_tt"], "--",
-                    color=colours[label])
+            ax.plot(np.asarray(state["s"]) / l_scale, np.asarray(state[f"{name}_ss"]) / r_scale,
+                    "-", color=colours[label], label=f"{letters[label]}: {label}")
+            ax.plot(np.asarray(state["s"]) / l_scale, np.asarray(state[f"{name}_tt"]) / r_scale,
+                    "--", color=colours[label])
         ax.axhline(0.0, color="k", lw=0.6)
         ax.set_xlabel(with_unit("reference arclength s", l_unit))
         ax.set_ylabel(with_unit(name, res_unit) + " (solid: meridional, dashed: hoop)")
