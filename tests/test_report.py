@@ -295,7 +295,7 @@ def test_deformed_picture_has_units_and_readable_ticks(tmp_path, figures):
     fig = figures["deformed.png"]
     ax, bar = fig.axes
     assert [ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()] == ["x [mm]", "y [mm]", "z [mm]"]
-    assert bar.get_ylabel() == "|u| [mm]"
+    assert bar.get_xlabel() == "displacement |u| [mm]"
     for axis, (low, high) in zip((ax.xaxis, ax.yaxis, ax.zaxis),
                                  (ax.get_xlim(), ax.get_ylim(), ax.get_zlim()), strict=True):
         ticks = [t for t in axis.get_majorticklocs() if low <= t <= high]

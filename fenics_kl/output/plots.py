@@ -697,19 +697,24 @@ def plot_deformed(directory: Path, summary: dict, scene=None,
     size = np.ptp(X, axis=0).max()
     largest = np.linalg.norm(u, axis=1).max()
     factor = 1.0
-    if 0 < largest < 0.05 * size:  # magnify to about a tenth of the size: 1, 2 or 5 x 10^k
-        wanted = 0.1 * size / largest
+    # magnify a small displacement to about a tenth of the size (1, 2 or 5 x 10^k), and a
+    # shallow shell's to half its height at most (more would turn a cap inside out)
+    thin = np.ptp(X, axis=0).min()
+    target = min(0.1 * size, 0.5 * thin) if thin > 0.02 * size else 0.1 * size
+    if 0 < largest < min(0.05 * size, target):
+        wanted = target / largest
         decade = 10 ** np.floor(np.log10(wanted))
         factor = decade * max(m for m in (1, 2, 5) if m * decade <= wanted)
     x = X + factor * u
     l_scale, l_unit = display_unit(context.probe_unit(), [size])
     x = x / l_scale
     u_scale, u_unit = display_unit(context.probe_unit(), [largest])
-    fig = plt.figure(figsize=(7.5, 6))
+    fig = plt.figure(figsize=(7, 5.6))
     ax = fig.add_subplot(projection="3d")
+    fig.subplots_adjust(left=0.0, right=0.92, bottom=0.12, top=0.9)
     colour = np.linalg.norm(u, axis=1)[triangles].mean(axis=1) / u_scale
     norm = plt.Normalize(colour.min(), colour.max())
-    fine = len(triangles) > 1500  # edges drawn on coarse meshes only (else they hide the colour)
+    fine = len(triangles) > 600  # edges drawn on coarse meshes only (else they hide the colour)
     ax.add_collection3d(Poly3DCollection(x[triangles], facecolors=plt.cm.viridis(norm(colour)),
                                          edgecolor="none" if fine else "0.3",
                                          linewidth=0.0 if fine else 0.15))
@@ -724,8 +729,9 @@ def plot_deformed(directory: Path, summary: dict, scene=None,
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_major_locator(MaxNLocator(4))
     ax.view_init(elev=28, azim=_azimuth(X, u))
-    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, shrink=0.6,
-                 pad=0.16, label=with_unit("|u|", u_unit))
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, shrink=0.5,
+                 pad=0.0, aspect=30, orientation="horizontal",
+                 label=with_unit("displacement |u|", u_unit))
     load_unit = context.load_unit()
     l_factor, l_unit_load = display_unit(load_unit, [summary.get("load", 0.0)])
     notes = [f"displacement x {factor:g}" if factor != 1 else "",
@@ -780,7 +786,7 @@ def _save(fig, path: Path, tight: bool = True) -> Path:
     """Lay out, write (100 dpi, cropped to what is drawn) and close a figure."""
     if tight:
         fig.tight_layout()
-    fig.savefig(path, dpi=100, bbox_inches="tight", pad_inches=0.15)
+    fig.savefig(path, dpi=100, bbox_inches="tight" if tight else None, pad_inches=0.15)
     plt.close(fig)
     return path
 
