@@ -324,3 +324,29 @@ def test_the_elastica_is_drawn_as_the_reference_curve(tmp_path, figures):
         assert x[0] == 0.0 and math.isclose(y[0], p_cr, rel_tol=1e-12)
         assert (np.diff(y) > 0).all() and (sign * x[1:] > 0).all(), name
     assert ax.get_ylabel() == "line load q" and "consistent units" in ax.get_title()
+
+
+def test_a_shallow_cap_is_not_drawn_inside_out(tmp_path, figures):
+    """The picture magnifies a small displacement, but a shallow shell's by no more than half
+    its height: the drawn apex of a cap pushed down by 1.3 % of its rise stays above the rim."""
+    import numpy as np
+
+    from fenics_kl.output.plots import plot_deformed
+
+    R, a = 1000.0, 100.0
+    r, t = np.meshgrid(np.linspace(0, a, 8), np.linspace(0, 2 * np.pi, 17))
+    x, y = (r * np.cos(t)).ravel(), (r * np.sin(t)).ravel()
+    z = np.sqrt(R**2 - x**2 - y**2) - R
+    rise = -z.min()
+    u = np.zeros((x.size, 3))
+    u[:, 2] = -0.013 * rise * (1 - (x**2 + y**2) / a**2)
+    triangles = np.array([[i, i + 1, i + 8] for i in range(x.size - 9) if (i + 1) % 8]
+                         + [[i + 1, i + 9, i + 8] for i in range(x.size - 9) if (i + 1) % 8])
+    np.savez(tmp_path / "deformed.npz", points=np.c_[x, y, z], triangles=triangles,
+             displacement=u)
+    plot_deformed(tmp_path, {"scene": "cap", "load": 1.0})
+    title = figures["deformed.png"].axes[0].get_title()
+    factor = float(re.search(r"displacement x (\S+?)[,)]", title).group(1))
+    assert factor > 1  # magnified ...
+    apex, rim = factor * u[:, 2].min(), -rise  # ... with the apex above the rim
+    assert apex > rim and factor * 0.013 * rise <= 0.5 * rise
