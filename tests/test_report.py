@@ -267,6 +267,11 @@ def test_harmonic_pictures_mark_the_bifurcation_they_report(tmp_path, figures):
     profiles = figures["meridian-profiles.png"].axes[1]
     assert labelled(profiles, "H1: first bifurcation")
     text = Path(fenics_kl("report", str(out)).stdout.strip()).read_text()
+    _, rows = read_results(out)
+    harmonic = sum(1 for r in rows if r["negative_eigenvalues"] == 0 and any(
+        v < 0 for k, v in r.items() if k.startswith("omega2_n") and k != "omega2_n0"))
+    assert harmonic > 0
+    assert f"{harmonic} of {len(rows)} recorded states are stable axisymmetrically" in text
     (row,) = [r for r in table(text, "Critical points") if r[""] == "H1"]
     assert int(row["n"]) == first["n"]
     assert math.isclose(float(row["load [kPa]"]) * 1e3, first["load"], rel_tol=1e-5)

@@ -115,7 +115,7 @@ def run_lines(summary: dict) -> list[str]:
 def critical_table(summary: dict, context, rows: list[dict[str, float]]) -> list[str]:
     """The critical-point table (markdown): tag, kind, step, load (and p/p_cl), probes,
     negative eigenvalues either side, wave number, located."""
-    from fenics_kl.output.plots import critical_tags, display_unit
+    from fenics_kl.output.plots import critical_tags, display_unit, state_of
 
     points = critical_tags(summary)
     harmonic = [b for b in summary.get("bifurcations", []) if summary.get("model") ==
@@ -151,10 +151,14 @@ def critical_table(summary: dict, context, rows: list[dict[str, float]]) -> list
                            + (f" {unit}" if unit else "") for b in
                            sorted(harmonic, key=lambda b: b["load"])[1:])
         lines += ["", f"Harmonic check, the other wave numbers' first crossings: {listed}."]
-    unstable = [r for r in rows if r.get("negative_eigenvalues", 0) > 0]
-    if unstable:
-        lines += ["", f"{len(unstable)} of {len(rows)} recorded states are unstable "
+    states = [state_of(r) for r in rows]
+    if states.count("unstable"):
+        lines += ["", f"{states.count('unstable')} of {len(rows)} recorded states are unstable "
                   "(negative eigenvalues of the tangent; dashed in the load-path picture)."]
+    if states.count("harmonic"):
+        lines += ["", f"{states.count('harmonic')} of {len(rows)} recorded states are stable "
+                  "axisymmetrically but unstable to a wave number n >= 1 (harmonic check; "
+                  "dash-dotted in the load-path picture)."]
     return lines
 
 
@@ -170,6 +174,7 @@ def reference_table(context, summary: dict, rows: list[dict[str, float]]) -> lis
 
     lines = ["| reference | quantity | unit | reference value | computed | deviation | "
              "tolerance | verdict | source |", "|---|---|---|---|---|---|---|---|---|"]
+    sources: list[str] = []
     for ref in context.references:
         quantity = ref["read"] + (f" {ref['index']}" if ref["read"] in (
             "limit_load", "limit_probe", "bifurcation_load", "bifurcation_n",
@@ -200,9 +205,12 @@ def reference_table(context, summary: dict, rows: list[dict[str, float]]) -> lis
                 "frequency": "Hz"}.get(ref["read"])
         scale, unit = display_unit(unit, [expected])
         shown = [None if v is None else v / scale for v in (expected, computed)]
+        if ref["source"] not in sources:
+            sources.append(ref["source"])
         lines.append("| " + " | ".join([ref["name"], quantity, unit or "–", number(shown[0], 7),
                                         number(shown[1], 7), deviation, tolerance, verdict,
-                                        ref["source"].replace("|", "/")]) + " |")
+                                        f"[{sources.index(ref['source']) + 1}]"]) + " |")
+    lines += [""] + [f"[{k}] {text}  " for k, text in enumerate(sources, start=1)]
     return lines
 
 
