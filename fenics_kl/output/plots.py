@@ -654,22 +654,24 @@ def plot_meridian_modes(directory: Path, summary: dict, modes: dict[str, dict],
 SPLIT_P2 = ((0, 5, 4), (1, 3, 5), (2, 4, 3), (3, 4, 5))
 
 
-def save_surface_state(directory: Path, model) -> Path | None:
-    """``deformed.npz``: points, triangles and displacements of the surface model's current
-    state (serial runs: the mesh is not gathered across ranks). The points are the reference
-    surface field ``X`` (curved: exact at its nodes, on affine cells too); a model of degree
-    >= 2 is drawn in P2, each triangle split in four through its edge nodes."""
+def save_surface_state(directory: Path, model, u=None) -> Path | None:
+    """``deformed.npz``: points, triangles and displacements ``u`` (a Function of the surface
+    model's space; default the model's own) (serial runs: the mesh is not gathered across
+    ranks). The points are the reference surface field ``X`` (curved: exact at its nodes, on
+    affine cells too); a model of degree >= 2 is drawn in P2, each triangle split in four
+    through its edge nodes."""
     from dolfinx import fem
 
-    msh = model.u.function_space.mesh
+    displacement = model.u if u is None else u
+    msh = displacement.function_space.mesh
     if msh.comm.size > 1 or msh.topology.dim != 2:
         return None
     reference = getattr(getattr(model, "disc", None), "X", None)
-    own = model.u.function_space.element.basix_element.degree
+    own = displacement.function_space.element.basix_element.degree
     degree = 2 if own >= 2 else 1
     space = fem.functionspace(msh, ("Lagrange", degree, (3,)))
     u = fem.Function(space)
-    u.interpolate(model.u)
+    u.interpolate(displacement)
     if reference is not None:
         X = fem.Function(space)
         X.interpolate(reference)
