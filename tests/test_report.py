@@ -355,3 +355,23 @@ def test_a_shallow_cap_is_not_drawn_inside_out(tmp_path, figures):
     assert factor > 1  # magnified ...
     apex, rim = factor * u[:, 2].min(), -rise  # ... with the apex above the rim
     assert apex > rim and factor * 0.013 * rise <= 0.5 * rise
+
+
+def test_an_interrupted_run_reports_what_it_has(cap5, tmp_path):
+    """A folder whose summary says the run stopped early (as a killed or interrupted run
+    leaves it): the report says so, and lists the critical points found up to there."""
+    import json
+
+    stopped = tmp_path / "stopped"
+    shutil.copytree(cap5, stopped, ignore=shutil.ignore_patterns("report.md", "*.bp", "state"))
+    summary = json.loads((stopped / "summary.json").read_text())
+    summary.update(converged=False, status="interrupted after step 60",
+                   limit_points=summary["limit_points"][:1])
+    (stopped / "summary.json").write_text(json.dumps(summary))
+    import fenics_kl as api
+
+    text = api.report(stopped).read_text()
+    assert "**status**: not converged; interrupted after step 60" in text
+    assert [r[""] for r in table(text, "Critical points")] == ["L1"]
+    (lower,) = [r for r in table(text, "References") if r["reference"] == "lower_limit"]
+    assert lower["computed"] == "–" and lower["verdict"].startswith("not computed")
