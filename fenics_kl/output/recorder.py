@@ -112,7 +112,7 @@ class Recorder:
             self.meridian.close()
 
     def close(self, summary: dict) -> None:
-        """The final summary.json, the files closed, then the pictures."""
+        """The final summary.json, the files closed, then (with a folder) the pictures."""
         self.writer.write_summary(summary)
         self.writer.close()
         if self.fields:
@@ -125,21 +125,26 @@ class Recorder:
             self.pictures(summary)
 
     def pictures(self, summary: dict) -> None:
-        """``deformed.npz`` (surface model) and the plots of the results."""
-        if not self.scene.output["plots"]:
-            return
-        if self.scene.model == "surface" and self.last:
+        """``deformed.npz`` (surface model), the scene's units and references for the
+        pictures and the report, and the plots of the results."""
+        plots = self.scene.output["plots"]
+        if plots and self.scene.model == "surface" and self.last:
             from fenics_kl.output.plots import save_surface_state
 
             self.show(self.last)
             save_surface_state(self.out, self.model, u=self.u)
         if self.comm.rank == 0:
+            from fenics_kl.output.plots import save_scene
+
+            save_scene(self.out, self.scene)  # units and references for pictures, report
+        if plots and self.comm.rank == 0:
             from fenics_kl.output.plots import plot_deformed, plot_meridian, plot_results
 
             probes = [p.name for p in self.model.probes]
             columns = [c for c in self.writer.columns if c.endswith("_hz")]
-            plot_results(self.out, summary, self.writer.rows, probes, columns)
+            plot_results(self.out, summary, self.writer.rows, probes, columns,
+                         scene=self.scene)
             if self.meridian:
                 plot_meridian(self.out, summary, self.writer.rows, probes,
-                              self.scene.output["profiles"])
-            plot_deformed(self.out, summary)
+                              self.scene.output["profiles"], scene=self.scene)
+            plot_deformed(self.out, summary, scene=self.scene)
