@@ -188,6 +188,35 @@ def shallow_cap_meridional_resultant(shallowness: float, nu: float, r_over_a: fl
     return float(-2 * (-0.5 + (b1 * beip(x) - b2 * berp(x)) / x))
 
 
+def pressurised_sphere_stretch(E: float, nu: float, h: float, R: float, p: float) -> float:
+    """``lam - 1`` (``lam = r / R`` the stretch) of a complete sphere under an inward follower
+    pressure ``p``: the exact finite-deformation Kirchhoff-Love state (uniform inflation,
+    thin-limit Saint-Venant-Kirchhoff law). With the Green-Lagrange membrane strain
+    ``e = (lam^2 - 1) / 2`` and the bending strain ``k = (1 - lam) / R`` in both directions, the
+    energy per unit area is ``E h e^2 / (1 - nu) + E h^3 k^2 / (12 (1 - nu))`` and the
+    pressure's potential ``p V``; stationarity is ``E h lam (lam^2 - 1) / (1 - nu)
+    + E h^3 (lam - 1) / (6 (1 - nu) R^2) + p R lam^2 = 0``, solved for ``x = lam - 1`` (linear
+    limit ``x = -(1 - nu) p R / (2 E h)``). Any point of a clamped cap of the same sphere many
+    edge-zone lengths from its edge is in this state up to an axial rigid translation (see
+    :func:`edge_zone_length`), so its radial displacement is ``x r``."""
+    from scipy import optimize
+
+    def f(x: float) -> float:
+        return (E * h * (1 + x) * x * (2 + x) / (1 - nu)
+                + E * h**3 * x / (6 * (1 - nu) * R**2) + p * R * (1 + x) ** 2)
+
+    linear = -(1 - nu) * p * R / (2 * E * h)
+    return float(optimize.brentq(f, 2 * linear, 0.5 * linear, xtol=1e-300, rtol=1e-15))
+
+
+def edge_zone_length(R: float, h: float, nu: float) -> float:
+    """``l = sqrt(R h) / (3 (1 - nu^2))^(1/4)``: the decay length of the bending edge zone of
+    a spherical shell (Geckeler's approximation; Timoshenko & Woinowsky-Krieger 1959, Art.
+    131). An edge disturbance of a clamped cap decays like ``sqrt(2) exp(-s / l)`` at the
+    distance ``s`` along the meridian, relative to the displacement it cancels."""
+    return math.sqrt(R * h) / (3 * (1 - nu**2)) ** 0.25
+
+
 # -- the registry ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)

@@ -12,55 +12,99 @@ import pytest
 from conftest import SCENES
 from thin_sweep import solved_probe
 
+from fenics_kl import references
 from fenics_kl.models.problem import ShellProblem
 from fenics_kl.solvers import newton
 
 BASE = tomllib.loads((SCENES / "cap-lambda5.toml").read_text())
+E, NU, R, A = 70e9, 0.3, 1.0, 0.3  # the thin caps: cap-lambda5's material, R = 1, a = 0.3
+ALPHA = math.asin(A / R)
+#: the interior probe: a quarter of the way from the apex to the edge in angle, on a node of
+#: the probe search's grid of 20001 meridian samples (a point between two samples is read at
+#: the nearer one, up to 7.6e-6 m away: 1e-4 of ur there, far more than these tolerances)
+PHI = ALPHA / 4
+ELEMENTS = 30
 
 
-def apex_deflection(slenderness: float, elements: int, degree: int, penalty: float = 8.0):
-    """Clamped cap R = 1, a = 0.3, R/h given, follower pressure 1% of p_cl (linear range)."""
+def thin_cap(slenderness: float, degree: int, penalty: float = 8.0):
+    """Clamped cap R = 1, a = 0.3, R/h given, follower pressure 1% of p_cl (linear range):
+    the radial displacement ``ur`` at the interior point ``PHI``, the Newton result, and the
+    pressure."""
     data = {name: dict(table) for name, table in BASE.items()}
-    thickness = 1.0 / slenderness
-    rise = 1 - math.sqrt(1 - 0.3**2)
-    pressure = 0.01 * 2 * 70e9 / math.sqrt(3 * (1 - 0.3**2)) * thickness**2
+    thickness = R / slenderness
+    pressure = 0.01 * 2 * E / math.sqrt(3 * (1 - NU**2)) * (thickness / R) ** 2
+    point = [R * math.sin(PHI), R * (math.cos(PHI) - math.cos(ALPHA))]
     data.update(
         scene={"name": "thin", "model": "axisymmetric", "analysis": "static"},
-        geometry={"kind": "spherical_cap", "R": 1.0, "a": 0.3},
-        mesh={"elements": elements, "degree": degree},
+        geometry={"kind": "spherical_cap", "R": R, "a": A},
+        mesh={"elements": ELEMENTS, "degree": degree},
         stability={}, path={}, solver={"penalty": penalty},
         loads={"pressure": {"magnitude": pressure}},
-        probes={"w_apex": {"point": [0.0, rise], "component": "uz", "scale": -1.0}},
+        probes={"ur": {"point": point, "component": "ur"}},
     )
-    data["material"] = dict(data["material"], thickness=thickness)
-    return solved_probe(data, "thin-cap", pressure)
+    data["material"] = dict(data["material"], E=E, nu=NU, thickness=thickness)
+    value, result = solved_probe(data, "thin-cap", pressure)
+    return value, result, pressure
 
 
-# measured errors with 30 elements against 240 cubic elements (R/h = 1e2, 1e3, 1e4):
-# P2 9.3e-4, 1.4e-3, 1.5e-3; P3 1.9e-8, 8.2e-6, 2.9e-4; P4 1.3e-11, 6.0e-9, 4.5e-6.
-# The growth with R/h at fixed mesh is membrane locking; each degree up removes about two
-# orders of it. Bounds asserted (a few times the measured values):
-BOUNDS = {2: 5e-3, 3: 1e-3, 4: 2e-5}
+def interior_reference(slenderness: float, degree: int, pressure: float):
+    """The exact ``ur`` at ``PHI`` and its tolerance (relative), from independent sources:
+
+    - value: far from the clamped edge the cap is in the state of the complete sphere under
+      the same pressure (uniform inflation, exact in the finite-deformation theory:
+      :func:`fenics_kl.references.pressurised_sphere_stretch`) plus an axial rigid translation,
+      which has no radial part: ``ur = (lam - 1) r``;
+    - edge zone: the clamp's disturbance at the meridian distance ``s`` from the edge is at
+      most ``sqrt(2) exp(-s / l)`` of the displacement it cancels (Geckeler; ``l`` =
+      :func:`fenics_kl.references.edge_zone_length`), counted twice for the approximation
+      (its relative error is O(sqrt(h/R))): 2.6e-4 at R/h = 1e3, 5e-13 at R/h = 1e4;
+    - discretisation: the interior state ``(lam - 1) R sin(phi)`` is smooth, the
+      interpolation error of degree p on elements of angle ``dphi`` is below
+      ``dphi^(p+1)`` of it (sin and its derivatives are at most 1): 1e-6 (P2), 1e-8 (P3),
+      1e-10 (P4) at 30 elements;
+    - round-off: machine epsilon times the condition number of the tangent, which grows as
+      the ratio of membrane to bending stiffness (R/h)^2: 1e-10 at R/h = 1e3, 1e-8 at 1e4.
+    """
+    thickness = R / slenderness
+    stretch = references.pressurised_sphere_stretch(E, NU, thickness, R, pressure)
+    distance = R * (ALPHA - PHI)
+    edge = 2 * math.sqrt(2) * math.exp(-distance / references.edge_zone_length(R, thickness, NU))
+    discretisation = (ALPHA / ELEMENTS) ** (degree + 1)
+    roundoff = np.finfo(float).eps * slenderness**2
+    return stretch * R * math.sin(PHI), edge + discretisation + roundoff
 
 
-@pytest.mark.parametrize("slenderness", [1e2, 1e3, 1e4])
-def test_thin_caps_converge_within_bounds_per_degree(slenderness):
-    reference, _ = apex_deflection(slenderness, 240, 3)
-    for degree, bound in BOUNDS.items():
-        value, result = apex_deflection(slenderness, 30, degree)
-        assert result.converged and result.iterations <= 6, result.reason
-        assert abs(value - reference) <= bound * abs(reference), (degree, value, reference)
+# R/h = 1e2 is left out: there the edge zone reaches the whole cap (lambda = 5.5; the bound
+# above is 0.15 at PHI), so no point of it is in the sphere's state. R/h = 3e4 is a harder
+# case: there, on 30 elements, the state at PHI is exact to 1e-10 but Newton does not reach
+# its rtol (1e-10) or stol in 30 iterations (P2, P3, P4; on 120 elements it does in 4).
+@pytest.mark.parametrize("slenderness", [
+    1e3, 1e4,
+    pytest.param(3e4, marks=pytest.mark.xfail(strict=True, reason=(
+        "Newton does not converge at R/h = 3e4 on 30 elements (residual floor)"))),
+])
+@pytest.mark.parametrize("degree", [2, 3, 4])
+def test_thin_caps_reproduce_the_pressurised_sphere_inside(slenderness, degree):
+    """Very thin clamped caps (R/h = 1e3, 1e4; boundary layer of 2.5 and 0.8 element lengths)
+    at every degree: Newton converges in a few iterations (the problem is nearly linear: the
+    first step gives the linear solution, the next ones the O(1e-6) geometric
+    nonlinearity and round-off; 6 at most), and the interior radial displacement meets the
+    pressurised sphere within the tolerance of :func:`interior_reference`."""
+    value, result, pressure = thin_cap(slenderness, degree)
+    assert result.converged and result.iterations <= 6, result.reason
+    reference, tolerance = interior_reference(slenderness, degree, pressure)
+    assert abs(value / reference - 1) <= tolerance, (value, reference, tolerance)
 
 
-def test_results_insensitive_to_the_penalty_over_a_decade():
-    """Penalty constant 3 to 30 (the documented default is 8): the apex deflection of the
-    R/h = 1000 cap (P3, 30 elements) stays within 2e-5 relative of the alpha = 8 result, the
-    size of its discretisation error (8.2e-6 against the fine mesh; alpha = 3 moves it 6.6e-6)."""
-    central, _ = apex_deflection(1e3, 30, 3, penalty=8.0)
-    for penalty in (3.0, 30.0):
-        value, result = apex_deflection(1e3, 30, 3, penalty=penalty)
-        assert result.converged
-        assert value == pytest.approx(central, rel=2e-5)
+@pytest.mark.parametrize("penalty", [3.0, 30.0])
+@pytest.mark.parametrize("slenderness", [1e3, 1e4])
+def test_thin_caps_insensitive_to_the_penalty_over_a_decade(slenderness, penalty):
+    """Penalty constant 3 to 30 (the documented default is 8), P3: the same interior state
+    with the same tolerance as at the default, for both thin caps."""
+    value, result, pressure = thin_cap(slenderness, 3, penalty=penalty)
+    assert result.converged, result.reason
+    reference, tolerance = interior_reference(slenderness, 3, pressure)
+    assert abs(value / reference - 1) <= tolerance, (value, reference, tolerance)
 
 
 def scordelis_lo_deflection(penalty: float = 8.0, **mesh) -> tuple[float, newton.NewtonResult]:
