@@ -225,13 +225,16 @@ class Reference:
 
     compute: Callable[[Any], float]
     source: str
+    #: the number as printed in the source (None for a closed form): its digits are what
+    #: :func:`rounding` reads, ``docs/verification.md`` shows it beside the solver's study
+    printed: float | None = None
 
 
 def _build() -> dict[str, Reference]:
     refs: dict[str, Reference] = {}
     for p, ratio in PAPER_TABLE2.items():
         refs[f"paper.table2.p{p:g}"] = Reference(
-            lambda s, r=ratio: r * s.material["thickness"], PAPER + ", Table 2 (w0/h)")
+            lambda s, r=ratio: r * s.material["thickness"], PAPER + ", Table 2 (w0/h)", ratio)
     refs["plate.linear_centre_deflection"] = Reference(
         lambda s: s.solver["load_steps"][0] * s.geometry["radius"] ** 4
         / (64 * bending_stiffness(s)), TIMOSHENKO_PLATES + " (at the first load step)")
@@ -241,29 +244,41 @@ def _build() -> dict[str, Reference]:
     for lam, (upper, lower) in PAPER_TABLE4_LIMITS.items():
         for name, ratio in (("upper_limit", upper), ("lower_limit", lower)):
             refs[f"paper.table4.lambda{lam}.{name}"] = Reference(
-                lambda s, r=ratio: r * classical_pressure(s), PAPER + ", Table 4 (p / p_cl)")
+                lambda s, r=ratio: r * classical_pressure(s), PAPER + ", Table 4 (p / p_cl)", ratio)
     refs["paper.table4.lambda3.limit_count"] = Reference(
         lambda s: 0.0, PAPER + ", Table 4 (lambda = 3: no limit point)")
     for lam, f in PAPER_TABLE4_FREQUENCY.items():
         refs[f"paper.table4.lambda{lam}.frequency"] = Reference(
-            lambda s, f=f: f, PAPER + ", Table 4 and section 10.8 (Hz)")
+            lambda s, f=f: f, PAPER + ", Table 4 and section 10.8 (Hz)", f)
     for lam, (ratio, n) in HUANG_1964.items():
         refs[f"huang1964.lambda{lam}.load"] = Reference(
-            lambda s, r=ratio: r * classical_pressure(s), HUANG + " (p / p_cl)")
-        refs[f"huang1964.lambda{lam}.n"] = Reference(lambda s, n=n: float(n), HUANG)
+            lambda s, r=ratio: r * classical_pressure(s), HUANG + " (p / p_cl)", ratio)
+        refs[f"huang1964.lambda{lam}.n"] = Reference(lambda s, n=n: float(n), HUANG, n)
     for lam, ratio in BUDIANSKY_1959.items():
         refs[f"budiansky1959.lambda{lam}.snap"] = Reference(
-            lambda s, r=ratio: r * classical_pressure(s), BUDIANSKY + " (p_s / p_cl)")
+            lambda s, r=ratio: r * classical_pressure(s), BUDIANSKY + " (p_s / p_cl)", ratio)
     for key, value in SZE_2004.items():
         unit = ROOF_LOAD_UNIT if key.startswith("hinged_roof") else 1.0
-        refs[f"sze2004.{key}"] = Reference(lambda s, v=value * unit: v, SZE)
+        refs[f"sze2004.{key}"] = Reference(lambda s, v=value * unit: v, SZE, value)
     for key, value in OBSTACLE_COURSE.items():
-        refs[f"obstacle.{key}"] = Reference(lambda s, v=value: v, BELYTSCHKO)
+        refs[f"obstacle.{key}"] = Reference(lambda s, v=value: v, BELYTSCHKO, value)
     refs["cylinder.classical_load"] = Reference(cylinder_buckling_load, CYLINDER)
     refs["elastica.critical_load"] = Reference(euler_cantilever_load, TIMOSHENKO_GERE)
     refs["rollup.tip_ux"] = Reference(lambda s: -s.geometry["L"], PURE_BENDING)
     refs["rollup.tip_uz"] = Reference(lambda s: 0.0, PURE_BENDING)
     return refs
+
+
+def rounding(printed: float) -> float:
+    """Half a unit of the last printed digit of ``printed``, relative to it: the
+    transcription's own uncertainty (``0.7421`` -> ``6.7e-5``; an integer: 0, it is exact)."""
+    if isinstance(printed, int):
+        return 0.0
+    text = repr(float(printed)).lower()
+    mantissa, _, exponent = text.partition("e")
+    decimals = len(mantissa.partition(".")[2].rstrip("0")) if "." in mantissa else 0
+    unit = 10.0 ** (-decimals + (int(exponent) if exponent else 0))
+    return 0.5 * unit / abs(printed)
 
 
 #: every named reference value, by the key a scene's ``[reference]`` entry gives
