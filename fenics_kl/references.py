@@ -225,16 +225,19 @@ class Reference:
 
     compute: Callable[[Any], float]
     source: str
-    #: the number as printed in the source (None for a closed form): its digits are what
-    #: :func:`rounding` reads, ``docs/verification.md`` shows it beside the solver's study
-    printed: float | None = None
+    #: the number as printed in the source, digits as printed (the tables above are floats:
+    #: their printed decimals are restored here, table by table: Table 2 and 4 ratios 4,
+    #: frequencies 1, Huang's and Budiansky's ratios 3); None for a closed form.
+    #: :func:`rounding` reads its digits; ``docs/verification.md`` shows it
+    printed: str | None = None
 
 
 def _build() -> dict[str, Reference]:
     refs: dict[str, Reference] = {}
     for p, ratio in PAPER_TABLE2.items():
         refs[f"paper.table2.p{p:g}"] = Reference(
-            lambda s, r=ratio: r * s.material["thickness"], PAPER + ", Table 2 (w0/h)", ratio)
+            lambda s, r=ratio: r * s.material["thickness"], PAPER + ", Table 2 (w0/h)",
+            f"{ratio:.4f}")
     refs["plate.linear_centre_deflection"] = Reference(
         lambda s: s.solver["load_steps"][0] * s.geometry["radius"] ** 4
         / (64 * bending_stiffness(s)), TIMOSHENKO_PLATES + " (at the first load step)")
@@ -244,24 +247,26 @@ def _build() -> dict[str, Reference]:
     for lam, (upper, lower) in PAPER_TABLE4_LIMITS.items():
         for name, ratio in (("upper_limit", upper), ("lower_limit", lower)):
             refs[f"paper.table4.lambda{lam}.{name}"] = Reference(
-                lambda s, r=ratio: r * classical_pressure(s), PAPER + ", Table 4 (p / p_cl)", ratio)
+                lambda s, r=ratio: r * classical_pressure(s), PAPER + ", Table 4 (p / p_cl)",
+                f"{ratio:.4f}")
     refs["paper.table4.lambda3.limit_count"] = Reference(
         lambda s: 0.0, PAPER + ", Table 4 (lambda = 3: no limit point)")
     for lam, f in PAPER_TABLE4_FREQUENCY.items():
         refs[f"paper.table4.lambda{lam}.frequency"] = Reference(
-            lambda s, f=f: f, PAPER + ", Table 4 and section 10.8 (Hz)", f)
+            lambda s, f=f: f, PAPER + ", Table 4 and section 10.8 (Hz)", f"{f:.1f}")
     for lam, (ratio, n) in HUANG_1964.items():
         refs[f"huang1964.lambda{lam}.load"] = Reference(
-            lambda s, r=ratio: r * classical_pressure(s), HUANG + " (p / p_cl)", ratio)
-        refs[f"huang1964.lambda{lam}.n"] = Reference(lambda s, n=n: float(n), HUANG, n)
+            lambda s, r=ratio: r * classical_pressure(s), HUANG + " (p / p_cl)", f"{ratio:.3f}")
+        refs[f"huang1964.lambda{lam}.n"] = Reference(lambda s, n=n: float(n), HUANG, str(n))
     for lam, ratio in BUDIANSKY_1959.items():
         refs[f"budiansky1959.lambda{lam}.snap"] = Reference(
-            lambda s, r=ratio: r * classical_pressure(s), BUDIANSKY + " (p_s / p_cl)", ratio)
+            lambda s, r=ratio: r * classical_pressure(s), BUDIANSKY + " (p_s / p_cl)",
+            f"{ratio:.3f}")
     for key, value in SZE_2004.items():
         unit = ROOF_LOAD_UNIT if key.startswith("hinged_roof") else 1.0
-        refs[f"sze2004.{key}"] = Reference(lambda s, v=value * unit: v, SZE, value)
+        refs[f"sze2004.{key}"] = Reference(lambda s, v=value * unit: v, SZE, repr(value))
     for key, value in OBSTACLE_COURSE.items():
-        refs[f"obstacle.{key}"] = Reference(lambda s, v=value: v, BELYTSCHKO, value)
+        refs[f"obstacle.{key}"] = Reference(lambda s, v=value: v, BELYTSCHKO, repr(value))
     refs["cylinder.classical_load"] = Reference(cylinder_buckling_load, CYLINDER)
     refs["elastica.critical_load"] = Reference(euler_cantilever_load, TIMOSHENKO_GERE)
     refs["rollup.tip_ux"] = Reference(lambda s: -s.geometry["L"], PURE_BENDING)
@@ -269,16 +274,15 @@ def _build() -> dict[str, Reference]:
     return refs
 
 
-def rounding(printed: float) -> float:
-    """Half a unit of the last printed digit of ``printed``, relative to it: the
-    transcription's own uncertainty (``0.7421`` -> ``6.7e-5``; an integer: 0, it is exact)."""
-    if isinstance(printed, int):
+def rounding(printed: str) -> float:
+    """Half a unit of the last digit of the number as ``printed``, relative to it: the
+    transcription's own uncertainty (``"0.7421"`` -> 6.7e-5, ``"1.82488e-05"`` -> 2.7e-6;
+    an integer such as a wave number: 0, it is exact)."""
+    mantissa, _, exponent = printed.lower().partition("e")
+    if "." not in mantissa:
         return 0.0
-    text = repr(float(printed)).lower()
-    mantissa, _, exponent = text.partition("e")
-    decimals = len(mantissa.partition(".")[2].rstrip("0")) if "." in mantissa else 0
-    unit = 10.0 ** (-decimals + (int(exponent) if exponent else 0))
-    return 0.5 * unit / abs(printed)
+    decimals = len(mantissa.partition(".")[2])
+    return 0.5 * 10.0 ** (int(exponent or 0) - decimals) / abs(float(printed))
 
 
 #: every named reference value, by the key a scene's ``[reference]`` entry gives

@@ -1,6 +1,6 @@
 """Generate docs/gallery.md: each shipped scene, a picture, the reference it is checked against.
 
-    scripts/debian-run python3 scripts/gallery.py [SCENE ...] [--results DIR]
+    scripts/debian-run python3 scripts/gallery.py [SCENE ...] [--results DIR] [--from-runs DIR]
 
 Runs every scene of ``scenes/`` (or the given ones) as ``fenics-kl run`` does, with the
 pictures on and the ParaView fields off (``[output]`` overridden), copies its main picture
@@ -8,6 +8,9 @@ to ``docs/gallery/NAME.png`` and writes ``docs/gallery.md`` with the scene's des
 reference (``[scene] reference``), the table of its ``[reference]`` entries (published or
 closed-form value from ``fenics_kl/references.py``, the computed one, the tolerance and whether
 it holds: the data and check of tests/test_references.py), and the run's size and wall time.
+``--from-runs DIR`` takes a scene's run from ``DIR/NAME-eN-pP`` (N, P its shipped mesh: the
+shipped runs of ``scripts/verification.py --out DIR``, pictures on) where there is one, and
+runs only the others.
 """
 
 from __future__ import annotations
@@ -93,6 +96,22 @@ def run(path: Path, results: Path):
     return scene, summary, rows
 
 
+def from_runs(path: Path, runs: Path):
+    """``(scene, summary, rows, folder)`` of the shipped run of ``scripts/verification.py``
+    in ``runs``, or None where there is none."""
+    import json
+
+    from fenics_kl.output.results import read_rows
+    from fenics_kl.scene import load_scene
+
+    scene = load_scene(path)
+    folder = runs / f"{path.stem}-e{scene.mesh['elements']}-p{scene.mesh['degree']}"
+    if not (folder / "summary.json").exists():
+        return None
+    summary = json.loads((folder / "summary.json").read_text())
+    return scene, summary, read_rows(folder / "path.csv"), folder
+
+
 def _read_csv(path: Path) -> list[dict]:
     import csv
 
@@ -114,6 +133,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="*", type=Path)
     parser.add_argument("--results", type=Path, default=ROOT / "results" / "gallery")
+    parser.add_argument("--from-runs", type=Path, default=None,
+                        help="the shipped runs of scripts/verification.py --out DIR")
     args = parser.parse_args()
     scenes = args.scenes or sorted((ROOT / "scenes").glob("*.toml"))
     images = ROOT / "docs" / "gallery"
@@ -125,7 +146,12 @@ def main() -> int:
         data = tomllib.loads(scene.read_text())
         head = data["scene"]
         start = time.perf_counter()
-        result = run(scene, args.results)
+        reused = from_runs(scene, args.from_runs) if args.from_runs else None
+        folder = args.results / scene.stem
+        if reused is not None:
+            *result, folder = reused
+        else:
+            result = run(scene, args.results)
         lines += [f"## {head['name']}", "", head.get("description", ""), ""]
         lines.append(f"- scene: `scenes/{scene.name}` ({head.get('model')}, "
                      f"{head.get('analysis')})")
@@ -138,7 +164,7 @@ def main() -> int:
                      f"{summary['wall_time_s']:.1f} s wall ({summary['jit_time_s']:.1f} s JIT)")
         lines += comparison_table(comparisons(parsed, summary, rows))
         lines.append("")
-        for i, image in enumerate(pictures(args.results / scene.stem, summary)):
+        for i, image in enumerate(pictures(folder, summary)):
             target = images / (f"{scene.stem}.png" if i == 0 else f"{scene.stem}-{i + 1}.png")
             shutil.copyfile(image, target)
             lines.append(f"![{head['name']}](gallery/{target.name})")

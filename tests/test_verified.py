@@ -1,0 +1,61 @@
+"""The README's "What is verified" table and docs/verification.md are what
+scripts/verification.py generates from the scenes' ``[reference]`` tables,
+fenics_kl/references.py and docs/verification.json (issue 17): a reference edited without
+regenerating them fails here. Nothing is run: the computed values come from the JSON.
+"""
+
+from __future__ import annotations
+
+import json
+
+import verification
+import verified
+from conftest import ROOT
+
+DATA = json.loads((ROOT / "docs" / "verification.json").read_text())
+
+
+def test_readme_table_is_generated_from_the_references():
+    assert verified.readme_block(verified.README.read_text()) == verified.readme_table(DATA), (
+        "README.md's 'What is verified' table is out of date: run "
+        "scripts/debian-run python3 scripts/verification.py --docs-only")
+
+
+def test_verification_doc_is_generated_from_the_study():
+    text = (ROOT / "docs" / "verification.md").read_text()
+    assert text == verified.verification_doc(DATA, verification.NOT_RUN), (
+        "docs/verification.md is out of date: run scripts/verification.py --docs-only")
+
+
+def test_every_scene_the_script_runs_is_in_the_study():
+    """Each shipped scene (but the ones the script names as too slow) has its runs in the
+    JSON, the shipped mesh's first, with a value for each of its entries; the study's extra
+    meshes are there for each scene with a published reference."""
+    for scene in verified.shipped_scenes():
+        if scene.name in verification.NOT_RUN:
+            assert scene.name not in DATA
+            continue
+        runs = DATA[scene.name]["runs"]
+        assert runs[0]["shipped"] and runs[0]["converged"], scene.name
+        assert set(runs[0]["values"]) == set(scene.references), scene.name
+        meshes = [(r["elements"], r["degree"]) for r in runs]
+        assert meshes == verification.meshes(scene), scene.name
+
+
+def test_an_edited_reference_changes_the_table():
+    """The check can fail: a tolerance, or a published number, changed in a scene or in
+    fenics_kl/references.py, gives another table than the README's."""
+    from fenics_kl import references
+
+    scenes = verified.shipped_scenes()
+    readme = verified.readme_block(verified.README.read_text())
+    i = next(k for k, s in enumerate(scenes) if s.name == "cap-lambda5")
+    edited = scenes[i].with_values({"reference.upper_limit.rtol": 0.004})
+    assert verified.readme_table(DATA, [*scenes[:i], edited, *scenes[i + 1:]]) != readme
+    key = "paper.table4.lambda5.upper_limit"
+    saved = references.REFERENCES[key]
+    try:
+        references.REFERENCES[key] = references.Reference(saved.compute, saved.source, 0.6169)
+        assert verified.readme_table(DATA, scenes) != readme
+    finally:
+        references.REFERENCES[key] = saved
