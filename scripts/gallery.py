@@ -1,6 +1,7 @@
 """Generate docs/gallery.md: each shipped scene, a picture, the reference it is checked against.
 
     scripts/debian-run python3 scripts/gallery.py [SCENE ...] [--results DIR] [--from-runs DIR]
+                                                  [--skip SCENE ...]
 
 Runs every scene of ``scenes/`` (or the given ones) as ``fenics-kl run`` does, with the
 pictures on and the ParaView fields off (``[output]`` overridden), copies its main picture
@@ -133,6 +134,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="*", type=Path)
     parser.add_argument("--results", type=Path, default=ROOT / "results" / "gallery")
+    parser.add_argument("--skip", nargs="*", default=[],
+                        help="scenes listed without a run (their reference tests run them)")
     parser.add_argument("--from-runs", type=Path, default=None,
                         help="the shipped runs of scripts/verification.py --out DIR")
     args = parser.parse_args()
@@ -146,16 +149,20 @@ def main() -> int:
         data = tomllib.loads(scene.read_text())
         head = data["scene"]
         start = time.perf_counter()
+        lines += [f"## {head['name']}", "", head.get("description", ""), ""]
+        lines.append(f"- scene: `scenes/{scene.name}` ({head.get('model')}, "
+                     f"{head.get('analysis')})")
+        lines.append(f"- reference: {head.get('reference') or '(none stated)'}")
+        if scene.stem in args.skip:
+            lines += ["- not run for this page (minutes per run); tests/test_references.py "
+                      "asserts its `[reference]`", ""]
+            continue
         reused = from_runs(scene, args.from_runs) if args.from_runs else None
         folder = args.results / scene.stem
         if reused is not None:
             *result, folder = reused
         else:
             result = run(scene, args.results)
-        lines += [f"## {head['name']}", "", head.get("description", ""), ""]
-        lines.append(f"- scene: `scenes/{scene.name}` ({head.get('model')}, "
-                     f"{head.get('analysis')})")
-        lines.append(f"- reference: {head.get('reference') or '(none stated)'}")
         if result is None:
             lines += ["- the run failed (see the script's output)", ""]
             continue
