@@ -7,7 +7,6 @@ holds what :func:`readme_table` makes of them.
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 
@@ -121,11 +120,33 @@ def write_readme_table(data: dict) -> None:
     README.write_text(text.replace(readme_block(text), readme_table(data)))
 
 
-def observed_order(values: list[float]) -> float | None:
-    """``log2(|v1 - v0| / |v2 - v1|)`` for the values on meshes h, h/2, h/4 (None where the
-    changes do not shrink, or a change is zero)."""
+def observed_order(elements: list[int], values: list[float]) -> float | None:
+    """The order ``q`` with ``v(n) = v + C n^-q`` through the values on three meshes of
+    ``elements`` (n0 < n1 < n2; for halving ``log2`` of the ratio of successive changes), or
+    None where the changes do not shrink or one is zero."""
+    from scipy import optimize
+
     a, b = abs(values[1] - values[0]), abs(values[2] - values[1])
-    return math.log2(a / b) if a > 0 and b > 0 and b < a else None
+    if not (a > 0 and b > 0 and b < a):
+        return None
+    n0, n1, n2 = (float(n) for n in elements)
+
+    def misfit(q: float) -> float:
+        return (n0**-q - n1**-q) / (n1**-q - n2**-q) - a / b
+
+    if misfit(0.05) > 0 or misfit(20.0) < 0:
+        return None
+    return float(optimize.brentq(misfit, 0.05, 20.0))
+
+
+def remaining_error(elements: list[int], change: float, order: float | None) -> float:
+    """Richardson's estimate of the finest mesh's error from its ``change`` to the one
+    before and the order (``change / (2^q - 1)`` for halving); the change itself without
+    an order."""
+    if order is None or order <= 0.5:
+        return change
+    n1, n2 = (float(n) for n in elements[-2:])
+    return change * n2**-order / (n1**-order - n2**-order)
 
 
 def verification_doc(data: dict, not_run: dict[str, str]) -> str:
@@ -140,9 +161,10 @@ def verification_doc(data: dict, not_run: dict[str, str]) -> str:
            "relative. The solver runs each scene as shipped and at half and twice its "
            "`[mesh] elements` (the meridian model and the cheap surface benchmarks also one "
            "degree higher), reading each entry as tests/test_references.py does. The "
-           "*observed order* is log2 of the ratio of successive changes (meshes h, h/2, h/4 "
-           "of one degree); the *remaining discretisation error* of the finest run is "
-           "Richardson's estimate from the last change and that order (the last change "
+           "*observed order* q fits v(n) = v + C n^-q through three meshes of one degree "
+           "(n elements; log2 of the ratio of successive changes for halving); the *remaining "
+           "discretisation error* of the finest run is Richardson's estimate from the last "
+           "change and that order (the last change "
            "itself where no order is seen), or the spread between the finest mesh and the "
            "higher degree if larger. Where the converged solver differs from the reference "
            "by ten times that estimate or more, the difference is not the discretisation's: "
@@ -209,13 +231,14 @@ def summary_lines(entry: dict, expected: float, shipped: dict, runs: list[dict],
         change = abs(best - value) / scale
         lines.append(f"- change from the shipped mesh to {finer[-1]['elements']} elements: "
                      f"{change:.1e}")
-        order = observed_order([r["values"][key] for r in same[-3:]]) if len(same) >= 3 \
-            else None
+        counts = [r["elements"] for r in same[-3:]]
+        order = observed_order(counts, [r["values"][key] for r in same[-3:]]) \
+            if len(same) >= 3 else None
         if len(same) >= 3:
             lines.append("- observed order: " + (f"{order:.1f}" if order is not None else
                                                  "none (the changes do not shrink)"))
-        # the finest run's remaining error: Richardson's estimate where the order is seen
-        estimate = change / (2**order - 1) if order is not None and order > 0.5 else change
+        last = abs(same[-1]["values"][key] - same[-2]["values"][key]) / scale
+        estimate = remaining_error(counts, last, order)
     if higher:
         change = abs(higher[0]["values"][key] - value) / scale
         lines.append(f"- change from the shipped degree to degree {higher[0]['degree']}: "
