@@ -170,6 +170,8 @@ def verification_doc(data: dict, not_run: dict[str, str]) -> str:
            "by ten times that estimate or more, the difference is not the discretisation's: "
            "it is the reference's (its digits, its own method or theory) or the model's, and "
            "the `note` of the scene's entry says which is known.", ""]
+    head = len(out)
+    overview: list[dict] = []
     if not_run:
         out += ["Not run here: " + "; ".join(f"`{k}` ({v})" for k, v in not_run.items())
                 + ".", ""]
@@ -200,14 +202,36 @@ def verification_doc(data: dict, not_run: dict[str, str]) -> str:
                 out.append(f"| {r['elements']}{tag} | {r['degree']} | {r['dofs']} | {shown} | "
                            f"{difference(expected, value)} | "
                            f"{'' if wall is None else f'{wall:.1f}'} |")
-            out += ["", *summary_lines(entry, expected, shipped, ordered, key), ""]
+            row = {"scene": scene.name, "key": key, "printed": number}
+            out += ["", *summary_lines(entry, expected, shipped, ordered, key, row), ""]
+            overview.append(row)
+    out[head:head] = overview_table(overview)
     return "\n".join(line for line in out if line is not None) + "\n"
 
 
+def overview_table(rows: list[dict]) -> list[str]:
+    """One line per published reference: the differences and the reading, relative."""
+    def number(row: dict, name: str, sign: str = "") -> str:
+        value = row.get(name)
+        return "" if value is None else f"{value:{sign}.1e}"
+
+    lines = ["## Overview", "",
+             "| scene | entry | published | rounding | shipped mesh | finest | remaining "
+             "error (est.) | reading |", "|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        lines.append(f"| `{row['scene']}` | {row['key']} | {row['printed']} | "
+                     f"{number(row, 'rounding')} | {number(row, 'shipped', '+')} | "
+                     f"{number(row, 'finest', '+')} | {number(row, 'estimate')} | "
+                     f"{row.get('reading', '')} |")
+    return [*lines, ""]
+
+
 def summary_lines(entry: dict, expected: float, shipped: dict, runs: list[dict],
-                  key: str) -> list[str]:
+                  key: str, row: dict | None = None) -> list[str]:
     """The study's reading of one entry: the change under refinement, the observed order,
-    the remaining discretisation error of the finest run, and whose the difference is."""
+    the remaining discretisation error of the finest run, and whose the difference is
+    (also put in ``row``, for the overview)."""
+    row = {} if row is None else row
     from fenics_kl import references
 
     value = shipped["values"].get(key)
@@ -215,7 +239,9 @@ def summary_lines(entry: dict, expected: float, shipped: dict, runs: list[dict],
         return ["- the shipped run has no such result"]
     if entry["read"] == "bifurcation_n":
         if all(r["values"].get(key) == value for r in runs):
+            row.update(reading=f"n = {value:g} on every mesh")
             return [f"- n = {value:g} on every mesh and degree"]
+        row.update(reading="n changes with the mesh")
         return ["- n changes with the mesh: " + ", ".join(
             f"{r['elements']} P{r['degree']}: {r['values'].get(key)}" for r in runs)]
     scale = abs(expected) if expected else 1.0
@@ -252,17 +278,23 @@ def summary_lines(entry: dict, expected: float, shipped: dict, runs: list[dict],
     gap = abs(best - expected) / scale
     lines.append(f"- difference to the reference: {shipped_gap:.1e} on the shipped mesh, "
                  f"{gap:.1e} on the finest; the reference's rounding {rounding:.1e}")
+    row.update(shipped=(value - expected) / scale, finest=(best - expected) / scale,
+               rounding=rounding, estimate=estimate)
     if estimate is None:
+        row.update(reading="no refinement")
         lines.append("- no refinement to compare with")
         return lines
     lines.append(f"- remaining discretisation error of the finest, estimated: {estimate:.1e}")
     if gap <= rounding + estimate:
+        row.update(reading="within rounding + discretisation")
         verdict = "within the reference's rounding and the remaining discretisation error"
     elif estimate <= 0.1 * gap:
+        row.update(reading="not the discretisation")
         verdict = ("not the discretisation: the converged solver differs from the reference "
                    "by ten times its remaining error or more; the reference's method, theory "
                    "or digits, or the model (the entry's note says which is known)")
     else:
+        row.update(reading="undecided")
         verdict = "undecided: the remaining discretisation error is a good part of it"
     lines.append(f"- reading: {verdict}")
     return lines
