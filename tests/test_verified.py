@@ -1,7 +1,8 @@
 """The README's "What is verified" table and docs/verification.md are what
 scripts/verification.py generates from the scenes' ``[reference]`` tables,
 fenics_kl/references.py and docs/verification.json (issue 17): a reference edited without
-regenerating them fails here. Nothing is run: the computed values come from the JSON.
+regenerating them fails here. Nothing is run: the computed values come from the JSON (so a
+change of the solver's results is not seen here; tests/test_references.py sees it).
 """
 
 from __future__ import annotations
@@ -35,11 +36,14 @@ def test_every_scene_the_script_runs_is_in_the_study():
         if scene.name in verification.NOT_RUN:
             assert scene.name not in DATA
             continue
+        again = (f"{scene.name}: run scripts/debian-run python3 scripts/verification.py "
+                 f"{scene.name} --merge")
+        assert scene.name in DATA, again
         runs = DATA[scene.name]["runs"]
-        assert runs[0]["shipped"] and runs[0]["converged"], scene.name
-        assert set(runs[0]["values"]) == set(scene.references), scene.name
+        assert runs[0]["shipped"] and runs[0]["converged"], again
+        assert set(runs[0]["values"]) == set(scene.references), again
         meshes = [(r["elements"], r["degree"]) for r in runs]
-        assert meshes == verification.meshes(scene), scene.name
+        assert meshes == verification.meshes(scene), again
 
 
 def test_an_edited_reference_changes_the_table():
