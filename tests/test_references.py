@@ -181,3 +181,39 @@ def test_reference_is_optional_for_a_users_scene():
     assert parse_scene(BASE, "mine.toml").references == {}
     scene = parse_scene({**BASE, "reference": {"upper": GOOD}}, "mine.toml")
     assert scene.references["upper"]["index"] == 1
+
+
+@pytest.mark.parametrize("printed, rounding", [
+    ("0.7421", 0.5e-4 / 0.7421), ("0.780", 0.5e-3 / 0.78), ("1.82488e-05", 0.5e-10 / 1.82488e-5),
+    ("-0.129", 0.5e-3 / 0.129), ("1139.4", 0.05 / 1139.4), ("4", 0.0),
+])
+def test_rounding_is_half_a_unit_of_the_last_printed_digit(printed, rounding):
+    assert references.rounding(printed) == pytest.approx(rounding, rel=1e-12, abs=0.0)
+
+
+def test_every_published_table_value_keeps_its_printed_digits():
+    """Each value read from a published table carries the number as printed (a string, so
+    that 0.780 keeps its third digit), equal to the table's float; closed forms carry none."""
+    published = ("paper.table2", "paper.table4", "huang1964", "budiansky1959", "sze2004",
+                 "obstacle")
+    for key, reference in references.REFERENCES.items():
+        if key.startswith(published) and not key.endswith("limit_count"):
+            assert isinstance(reference.printed, str), key
+        else:
+            assert reference.printed is None, key
+    assert references.REFERENCES["huang1964.lambda12.load"].printed == "0.780"
+    assert float(references.REFERENCES["sze2004.hinged_roof_12.7.first_limit"].printed) == 0.7421
+
+
+def test_pressurised_sphere_solves_its_stationarity_and_has_the_linear_limit():
+    """``x = lam - 1`` makes the stated equation vanish (to round-off of its terms), and for
+    a small pressure it is the linear membrane value ``-(1 - nu) p R / (2 E h)`` to O(x)."""
+    E, nu, h, R = 70e9, 0.3, 1e-3, 1.0
+    for p in (1e2, 1e5):
+        x = references.pressurised_sphere_stretch(E, nu, h, R, p)
+        # lam (lam^2 - 1) written as (1 + x) x (2 + x): no cancellation in lam^2 - 1
+        terms = (E * h * (1 + x) * x * (2 + x) / (1 - nu), E * h**3 * x / (6 * (1 - nu) * R**2),
+                 p * R * (1 + x) ** 2)
+        assert abs(sum(terms)) <= 1e-12 * max(abs(t) for t in terms)
+        linear = -(1 - nu) * p * R / (2 * E * h)
+        assert x == pytest.approx(linear, rel=4 * abs(linear) + h**2 / R**2)
