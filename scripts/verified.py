@@ -81,11 +81,14 @@ def readme_table(data: dict, scenes: list | None = None) -> str:
     from fenics_kl import references
 
     lines = [BEGIN, "", "| scene | model, analysis | checked against (tolerance) | shipped mesh, "
-             "relative difference |", "|---|---|---|---|"]
+             "relative difference | refined ([study](docs/verification.md)): difference, "
+             "reading |", "|---|---|---|---|---|"]
     for scene in scenes if scenes is not None else shipped_scenes():
-        checks, results = [], []
+        checks, results, refined = [], [], []
         runs = data.get(scene.name, {}).get("runs", [])
         shipped = next((r for r in runs if r.get("shipped")), None)
+        studied = sorted((r for r in runs if "values" in r),
+                         key=lambda r: (r["degree"], r["elements"]))
         for key, entry in scene.references.items():
             expected = references.expected(entry, scene)
             source = SHORT.get(entry["value"].split(".")[0], "") if isinstance(
@@ -99,10 +102,16 @@ def readme_table(data: dict, scenes: list | None = None) -> str:
                 shown = (f"= {value:g}" if entry["read"] in ("bifurcation_n", "limit_count")
                          and value is not None else difference(expected, value))
                 results.append(f"{key} {shown} {verdict}")
+                if key in published_entries(scene) and len(studied) > 1 \
+                        and entry["read"] != "bifurcation_n":
+                    row: dict = {}
+                    summary_lines(entry, expected, shipped, studied, key, row)
+                    if "finest" in row:
+                        refined.append(f"{key} {row['finest']:+.1e}, {row['reading']}")
         result = "; ".join(results) if shipped is not None else (
             "not run by the script (tests/test_references.py runs it)")
         lines.append(f"| `{scene.name}` | {scene.model}, {scene.analysis} | "
-                     f"{'; '.join(checks)} | {result} |")
+                     f"{'; '.join(checks)} | {result} | {'; '.join(refined)} |")
     lines += ["", END]
     return "\n".join(lines)
 

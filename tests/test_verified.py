@@ -59,7 +59,7 @@ def test_an_edited_reference_changes_the_table():
     key = "paper.table4.lambda5.upper_limit"
     saved = references.REFERENCES[key]
     try:
-        references.REFERENCES[key] = references.Reference(saved.compute, saved.source, 0.6169)
+        references.REFERENCES[key] = references.Reference(saved.compute, saved.source, "0.6169")
         assert verified.readme_table(DATA, scenes) != readme
     finally:
         references.REFERENCES[key] = saved
