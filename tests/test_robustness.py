@@ -75,14 +75,8 @@ def interior_reference(slenderness: float, degree: int, pressure: float):
 
 
 # R/h = 1e2 is left out: there the edge zone reaches the whole cap (lambda = 5.5; the bound
-# above is 0.15 at PHI), so no point of it is in the sphere's state. R/h = 3e4 is a harder
-# case: there, on 30 elements, the state at PHI is exact to 1e-10 but Newton does not reach
-# its rtol (1e-10) or stol in 30 iterations (P2, P3, P4; on 120 elements it does in 4).
-@pytest.mark.parametrize("slenderness", [
-    1e3, 1e4,
-    pytest.param(3e4, marks=pytest.mark.xfail(strict=True, reason=(
-        "Newton does not converge at R/h = 3e4 on 30 elements (residual floor)"))),
-])
+# above is 0.15 at PHI), so no point of it is in the sphere's state.
+@pytest.mark.parametrize("slenderness", [1e3, 1e4])
 @pytest.mark.parametrize("degree", [2, 3, 4])
 def test_thin_caps_reproduce_the_pressurised_sphere_inside(slenderness, degree):
     """Very thin clamped caps (R/h = 1e3, 1e4; boundary layer of 2.5 and 0.8 element lengths)
@@ -94,6 +88,26 @@ def test_thin_caps_reproduce_the_pressurised_sphere_inside(slenderness, degree):
     assert result.converged and result.iterations <= 6, result.reason
     reference, tolerance = interior_reference(slenderness, degree, pressure)
     assert abs(value / reference - 1) <= tolerance, (value, reference, tolerance)
+
+
+class NewtonStalledError(Exception):
+    """Newton stopped at max_it with the state already exact."""
+
+
+@pytest.mark.xfail(raises=NewtonStalledError, strict=True, reason=(
+    "known defect: at R/h = 3e4 on 30 elements Newton reaches neither its rtol (1e-10) nor its "
+    "stol in 30 iterations (residual floor), though the state meets the sphere; on 120 "
+    "elements it converges in 4"))
+@pytest.mark.parametrize("degree", [2, 3, 4])
+def test_thinner_cap_state_is_exact_but_newton_stalls(degree):
+    """R/h = 3e4: the interior state meets the pressurised sphere (this must hold), and Newton
+    does not converge (the known defect, a strict xfail on that alone: the day it converges
+    this case belongs to the test above)."""
+    value, result, pressure = thin_cap(3e4, degree)
+    reference, tolerance = interior_reference(3e4, degree, pressure)
+    assert abs(value / reference - 1) <= tolerance, (value, reference, tolerance)
+    if not result.converged:
+        raise NewtonStalledError(result.reason)
 
 
 @pytest.mark.parametrize("penalty", [3.0, 30.0])
