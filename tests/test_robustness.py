@@ -96,8 +96,8 @@ class NewtonStalledError(Exception):
 
 @pytest.mark.xfail(raises=NewtonStalledError, strict=True, reason=(
     "known defect: at R/h = 3e4 on 30 elements Newton reaches neither its rtol (1e-10) nor its "
-    "stol in 30 iterations (residual floor), though the state meets the sphere; on 120 "
-    "elements it converges in 4"))
+    "stol in 30 iterations (residual floor), though the state meets the sphere; on 120 elements "
+    "P3 and P4 converge in 4 and 5 iterations, P2 does not"))
 @pytest.mark.parametrize("degree", [2, 3, 4])
 def test_thinner_cap_state_is_exact_but_newton_stalls(degree):
     """R/h = 3e4: the interior state meets the pressurised sphere (this must hold), and Newton
