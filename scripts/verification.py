@@ -39,23 +39,25 @@ import verified  # noqa: E402  (scripts/verified.py: the tables, shared with the
 JSON = ROOT / "docs" / "verification.json"
 DOC = ROOT / "docs" / "verification.md"
 #: scenes this script does not run, and why (their reference tests do)
-NOT_RUN = {
-    "cap-3d-lambda6": "surface model of the whole cap: about 2 minutes per run",
-    "cap-3d-lambda8": "surface model of the whole cap: about 10 minutes per run (issue 14)",
+NOT_RUN: dict[str, str] = {}
+#: scenes run at their shipped mesh only, and why
+SHIPPED_ONLY = {
+    "cap-3d-lambda6": "surface model of the whole cap: a refined mesh takes minutes",
+    "cap-3d-lambda8": "surface model of the whole cap: a refined mesh takes minutes",
 }
 #: surface meshes of the study where halving and doubling ``elements`` does not fit
-SURFACE_MESHES = {"slit-annular": (2, 3, 6)}
+SURFACE_MESHES = {"slit-annular": (2, 3, 6), "pinched-cylinder": (32, 48, 96)}
 #: settings for the study's extra meshes only (the shipped run stays as shipped): the
 #: hinged roof h = 12.7 is checked at its first limit, so its refined paths stop there
 STUDY_SETTINGS = {"hinged-roof-12.7": ["path.stop_at_limit=true"]}
 #: surface scenes also run one degree higher (cheap: linear, or a few steps)
-SURFACE_DEGREE_UP = ("scordelis-lo", "pinched-cylinder", "hemisphere-hole", "cantilever-shear")
+SURFACE_DEGREE_UP = ("scordelis-lo", "hemisphere-hole", "cantilever-shear")
 
 
 def meshes(scene) -> list[tuple[int, int]]:
     """``(elements, degree)`` of the runs of ``scene``: the shipped one first."""
     shipped = (scene.mesh["elements"], scene.mesh["degree"])
-    if not verified.published_entries(scene):
+    if not verified.published_entries(scene) or scene.name in SHIPPED_ONLY:
         return [shipped]
     n, p = shipped
     if scene.model == "surface":
@@ -130,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
                       file=sys.stderr, flush=True)
             data[name] = {"runs": runs}
             JSON.write_text(json.dumps(dict(sorted(data.items())), indent=1) + "\n")
-    DOC.write_text(verified.verification_doc(data, NOT_RUN))
+    DOC.write_text(verified.verification_doc(data, {**NOT_RUN, **SHIPPED_ONLY}))
     verified.write_readme_table(data)
     return 0
 

@@ -182,8 +182,8 @@ def verification_doc(data: dict, not_run: dict[str, str]) -> str:
     head = len(out)
     overview: list[dict] = []
     if not_run:
-        out += ["Not run here: " + "; ".join(f"`{k}` ({v})" for k, v in not_run.items())
-                + ".", ""]
+        out += ["Run at the shipped mesh only, or not at all: " + "; ".join(
+            f"`{k}` ({v})" for k, v in not_run.items()) + ".", ""]
     for scene in shipped_scenes():
         entries = published_entries(scene)
         runs = [r for r in data.get(scene.name, {}).get("runs", []) if "values" in r]

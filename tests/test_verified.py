@@ -24,7 +24,8 @@ def test_readme_table_is_generated_from_the_references():
 
 def test_verification_doc_is_generated_from_the_study():
     text = (ROOT / "docs" / "verification.md").read_text()
-    assert text == verified.verification_doc(DATA, verification.NOT_RUN), (
+    skipped = {**verification.NOT_RUN, **verification.SHIPPED_ONLY}
+    assert text == verified.verification_doc(DATA, skipped), (
         "docs/verification.md is out of date: run scripts/verification.py --docs-only")
 
 
