@@ -10,8 +10,8 @@ reference (``[scene] reference``), the table of its ``[reference]`` entries (pub
 closed-form value from ``fenics_kl/references.py``, the computed one, the tolerance and whether
 it holds: the data and check of tests/test_references.py), and the run's size and wall time.
 ``--from-runs DIR`` takes a scene's run from ``DIR/NAME-eN-pP`` (N, P its shipped mesh: the
-shipped runs of ``scripts/verification.py --out DIR``, pictures on) where there is one, and
-runs only the others.
+shipped runs of ``scripts/verification.py --out DIR``) where there is one with pictures, and
+runs only the others (pictures on, as above).
 """
 
 from __future__ import annotations
@@ -109,8 +109,8 @@ def from_runs(path: Path, runs: Path):
 
     scene = load_scene(path)
     folder = runs / f"{path.stem}-e{scene.mesh['elements']}-p{scene.mesh['degree']}"
-    if not (folder / "summary.json").exists():
-        return None
+    if not (folder / "summary.json").exists() or not any(folder.glob("*.png")):
+        return None  # no run, or one without pictures (a scene with plots off): run it here
     summary = json.loads((folder / "summary.json").read_text())
     return scene, summary, read_rows(folder / "path.csv"), folder
 

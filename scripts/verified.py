@@ -247,6 +247,9 @@ def summary_lines(entry: dict, expected: float, shipped: dict, runs: list[dict],
     if value is None:
         return ["- the shipped run has no such result"]
     if entry["read"] == "bifurcation_n":
+        if len(runs) == 1:
+            row.update(reading=f"n = {value:g} (one mesh)")
+            return [f"- n = {value:g} (the shipped mesh only)"]
         if all(r["values"].get(key) == value for r in runs):
             row.update(reading=f"n = {value:g} on every mesh")
             return [f"- n = {value:g} on every mesh and degree"]
