@@ -195,6 +195,35 @@ def shallow_cap_meridional_resultant(shallowness: float, nu: float, r_over_a: fl
     return float(-2 * (-0.5 + (b1 * beip(x) - b2 * berp(x)) / x))
 
 
+def pressurised_sphere_stretch(E: float, nu: float, h: float, R: float, p: float) -> float:
+    """``lam - 1`` (``lam = r / R`` the stretch) of a complete sphere under an inward follower
+    pressure ``p``: the exact finite-deformation Kirchhoff-Love state (uniform inflation,
+    thin-limit Saint-Venant-Kirchhoff law). With the Green-Lagrange membrane strain
+    ``e = (lam^2 - 1) / 2`` and the bending strain ``k = (1 - lam) / R`` in both directions, the
+    energy per unit area is ``E h e^2 / (1 - nu) + E h^3 k^2 / (12 (1 - nu))`` and the
+    pressure's potential ``p V``; stationarity is ``E h lam (lam^2 - 1) / (1 - nu)
+    + E h^3 (lam - 1) / (6 (1 - nu) R^2) + p R lam^2 = 0``, solved for ``x = lam - 1`` (linear
+    limit ``x = -(1 - nu) p R / (2 E h)``). Any point of a clamped cap of the same sphere many
+    edge-zone lengths from its edge is in this state up to an axial rigid translation (see
+    :func:`edge_zone_length`), so its radial displacement is ``x r``."""
+    from scipy import optimize
+
+    def f(x: float) -> float:
+        return (E * h * (1 + x) * x * (2 + x) / (1 - nu)
+                + E * h**3 * x / (6 * (1 - nu) * R**2) + p * R * (1 + x) ** 2)
+
+    linear = -(1 - nu) * p * R / (2 * E * h)
+    return float(optimize.brentq(f, 2 * linear, 0.5 * linear, xtol=1e-300, rtol=1e-15))
+
+
+def edge_zone_length(R: float, h: float, nu: float) -> float:
+    """``l = sqrt(R h) / (3 (1 - nu^2))^(1/4)``: the decay length of the bending edge zone of
+    a spherical shell (Geckeler's approximation; Timoshenko & Woinowsky-Krieger 1959, Art.
+    131). An edge disturbance of a clamped cap decays like ``sqrt(2) exp(-s / l)`` at the
+    distance ``s`` along the meridian, relative to the displacement it cancels."""
+    return math.sqrt(R * h) / (3 * (1 - nu**2)) ** 0.25
+
+
 # -- the registry ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -203,13 +232,19 @@ class Reference:
 
     compute: Callable[[Any], float]
     source: str
+    #: the number as printed in the source, digits as printed (the tables above are floats:
+    #: their printed decimals are restored here, table by table: Table 2 and 4 ratios 4,
+    #: frequencies 1, Huang's and Budiansky's ratios 3); None for a closed form.
+    #: :func:`rounding` reads its digits; ``docs/verification.md`` shows it
+    printed: str | None = None
 
 
 def _build() -> dict[str, Reference]:
     refs: dict[str, Reference] = {}
     for p, ratio in PAPER_TABLE2.items():
         refs[f"paper.table2.p{p:g}"] = Reference(
-            lambda s, r=ratio: r * s.material["thickness"], PAPER + ", Table 2 (w0/h)")
+            lambda s, r=ratio: r * s.material["thickness"], PAPER + ", Table 2 (w0/h)",
+            f"{ratio:.4f}")
     refs["plate.linear_centre_deflection"] = Reference(
         lambda s: s.solver["load_steps"][0] * s.geometry["radius"] ** 4
         / (64 * bending_stiffness(s)), TIMOSHENKO_PLATES + " (at the first load step)")
@@ -219,29 +254,42 @@ def _build() -> dict[str, Reference]:
     for lam, (upper, lower) in PAPER_TABLE4_LIMITS.items():
         for name, ratio in (("upper_limit", upper), ("lower_limit", lower)):
             refs[f"paper.table4.lambda{lam}.{name}"] = Reference(
-                lambda s, r=ratio: r * classical_pressure(s), PAPER + ", Table 4 (p / p_cl)")
+                lambda s, r=ratio: r * classical_pressure(s), PAPER + ", Table 4 (p / p_cl)",
+                f"{ratio:.4f}")
     refs["paper.table4.lambda3.limit_count"] = Reference(
         lambda s: 0.0, PAPER + ", Table 4 (lambda = 3: no limit point)")
     for lam, f in PAPER_TABLE4_FREQUENCY.items():
         refs[f"paper.table4.lambda{lam}.frequency"] = Reference(
-            lambda s, f=f: f, PAPER + ", Table 4 and section 10.8 (Hz)")
+            lambda s, f=f: f, PAPER + ", Table 4 and section 10.8 (Hz)", f"{f:.1f}")
     for lam, (ratio, n) in HUANG_1964.items():
         refs[f"huang1964.lambda{lam}.load"] = Reference(
-            lambda s, r=ratio: r * classical_pressure(s), HUANG + " (p / p_cl)")
-        refs[f"huang1964.lambda{lam}.n"] = Reference(lambda s, n=n: float(n), HUANG)
+            lambda s, r=ratio: r * classical_pressure(s), HUANG + " (p / p_cl)", f"{ratio:.3f}")
+        refs[f"huang1964.lambda{lam}.n"] = Reference(lambda s, n=n: float(n), HUANG, str(n))
     for lam, ratio in BUDIANSKY_1959.items():
         refs[f"budiansky1959.lambda{lam}.snap"] = Reference(
-            lambda s, r=ratio: r * classical_pressure(s), BUDIANSKY + " (p_s / p_cl)")
+            lambda s, r=ratio: r * classical_pressure(s), BUDIANSKY + " (p_s / p_cl)",
+            f"{ratio:.3f}")
     for key, value in SZE_2004.items():
         unit = ROOF_LOAD_UNIT if key.startswith("hinged_roof") else 1.0
-        refs[f"sze2004.{key}"] = Reference(lambda s, v=value * unit: v, SZE)
+        refs[f"sze2004.{key}"] = Reference(lambda s, v=value * unit: v, SZE, repr(value))
     for key, value in OBSTACLE_COURSE.items():
-        refs[f"obstacle.{key}"] = Reference(lambda s, v=value: v, BELYTSCHKO)
+        refs[f"obstacle.{key}"] = Reference(lambda s, v=value: v, BELYTSCHKO, repr(value))
     refs["cylinder.classical_load"] = Reference(cylinder_buckling_load, CYLINDER)
     refs["elastica.critical_load"] = Reference(euler_cantilever_load, TIMOSHENKO_GERE)
     refs["rollup.tip_ux"] = Reference(lambda s: -s.geometry["L"], PURE_BENDING)
     refs["rollup.tip_uz"] = Reference(lambda s: 0.0, PURE_BENDING)
     return refs
+
+
+def rounding(printed: str) -> float:
+    """Half a unit of the last digit of the number as ``printed``, relative to it: the
+    transcription's own uncertainty (``"0.7421"`` -> 6.7e-5, ``"1.82488e-05"`` -> 2.7e-6;
+    an integer such as a wave number: 0, it is exact)."""
+    mantissa, _, exponent = printed.lower().partition("e")
+    if "." not in mantissa:
+        return 0.0
+    decimals = len(mantissa.partition(".")[2])
+    return 0.5 * 10.0 ** (int(exponent or 0) - decimals) / abs(float(printed))
 
 
 #: every named reference value, by the key a scene's ``[reference]`` entry gives
