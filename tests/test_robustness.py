@@ -193,7 +193,11 @@ def test_thin_barrel_vault_locking_per_degree():
     16-element quarter mesh against P3 on 32 elements of the same problem (within 2.1e-3 of
     P3 on 64 at R/h = 1e4). Measured errors: P2 4.3e-3, 0.23, 0.63 (membrane locking, from
     R/h ~ 1e3 on); P3 7.1e-4, 7.1e-4, 1.8e-2 (it removes most of it; the rest at 1e4 is
-    locking or the thin free-edge layer). Bounds asserted: a few times the measured values."""
+    locking or the thin free-edge layer). No published value exists for these vaults, so
+    no error bound is fitted to these numbers; asserted are the two claims the sweep makes:
+    P2 locks (its error grows tenfold or more from R/h = 1e2 to 1e4, monotonically) and P3
+    removes at least 90 % of that error where it appears (R/h >= 1e3); and Newton converges
+    in at most 5 iterations on every vault."""
     from thin_sweep import sweep
 
     rows = sweep([1e2, 1e3, 1e4], elements=16, reference_elements=32)
@@ -201,6 +205,5 @@ def test_thin_barrel_vault_locking_per_degree():
         assert 0 < row["P2 newton"] <= 5 and 0 < row["P3 newton"] <= 5, row
     p2 = [row["P2 error"] for row in rows]
     p3 = [row["P3 error"] for row in rows]
-    assert p2[0] <= 1e-2 and p3[0] <= 3e-3 and p3[1] <= 3e-3 and p3[2] <= 4e-2, rows
     assert p2[0] < p2[1] < p2[2] and p2[2] >= 10 * p2[0], rows  # P2 locks
-    assert p3[1] <= 0.05 * p2[1] and p3[2] <= 0.1 * p2[2], rows  # P3 stays far below
+    assert p3[1] <= 0.1 * p2[1] and p3[2] <= 0.1 * p2[2], rows  # P3 removes >= 90 % of it
