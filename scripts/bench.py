@@ -400,6 +400,8 @@ def speed_answer(case: str, summary: dict, scene) -> dict:
 def speed_child(case: str, first: bool) -> dict:
     """One fenics-kl run of a speed case (inside the toolchain): its summary's times and
     counts, and the answer."""
+    import gmsh  # noqa: F401  (imported by the run on first use: an import, excluded as for the peers)
+
     from fenics_kl.analyses import run_scene
 
     scene = speed_scene(case, first)

@@ -22,9 +22,9 @@
   points and the last state (Fig. 9), and for modal and buckling analyses
   ``meridian-modes.png``, the modes on the reference meridian.
 
-A run also writes ``scene.json`` (:func:`save_scene`: the scene's data), from which units and
-references are read again. All pictures can be drawn again from a results folder:
-``python3 -m fenics_kl.output.plots DIR [--profiles N]``.
+A run also writes ``scene.json`` (:func:`fenics_kl.output.results.save_scene`: the scene's
+data), from which units and references are read again. All pictures can be drawn again from
+a results folder: ``python3 -m fenics_kl.output.plots DIR [--profiles N]``.
 """
 
 from __future__ import annotations
@@ -46,11 +46,11 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+from fenics_kl.output.results import read_scene
+
 MARKERS = {"limit": ("o", "tab:red"), "bifurcation": ("s", "tab:purple")}
 #: path.csv columns that are not probes
 NOT_PROBES = ("step", "load", "structure_load", "negative_eigenvalues", "branch")
-#: the scene's data, written by a run beside its results
-SCENE_FILE = "scene.json"
 #: what the primary load is called on an axis, by its kind
 LOAD_NAMES = {"pressure": "pressure p", "point": "force P", "line": "line load q",
               "self_weight": "self-weight g", "moment": "edge moment M"}
@@ -65,34 +65,6 @@ plt.rcParams.update({"font.size": FONT, "legend.fontsize": FONT - 1,
 
 
 # -- the scene: units, normalisation, references ---------------------------------------------
-
-def save_scene(directory: Path, scene) -> Path:
-    """``DIR/scene.json``: the scene's file path and data (what the report and the pictures
-    read the units and references from)."""
-    where = Path(scene.path)
-    path = Path(directory) / SCENE_FILE
-    text = json.dumps({"path": str(where.resolve()) if where.is_file() else scene.path,
-                       "data": scene.raw}, indent=1, default=str)
-    path.write_text(text + "\n")
-    return path
-
-
-def read_scene(directory: Path):
-    """The :class:`~fenics_kl.scene.Scene` of ``DIR/scene.json`` (None when the folder has
-    none; :class:`~fenics_kl.scene.SceneError` when it no longer validates)."""
-    from fenics_kl.scene import SceneError, parse_scene
-
-    path = Path(directory) / SCENE_FILE
-    if not path.is_file():
-        return None
-    try:
-        saved = json.loads(path.read_text())
-        return parse_scene(saved["data"], saved.get("path", str(path)))
-    except (ValueError, KeyError, TypeError) as error:
-        if isinstance(error, SceneError):
-            raise
-        raise SceneError(f"{path}: unreadable ({error})") from None
-
 
 @dataclass(frozen=True)
 class Units:

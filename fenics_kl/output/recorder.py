@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fenics_kl.output.results import ResultsWriter
+from fenics_kl.output.results import ResultsWriter, save_scene
 from fenics_kl.solvers.protocol import State
 
 
@@ -134,8 +134,6 @@ class Recorder:
             self.show(self.last)
             save_surface_state(self.out, self.model, u=self.u)
         if self.comm.rank == 0:
-            from fenics_kl.output.plots import save_scene
-
             save_scene(self.out, self.scene)  # units and references for pictures, report
         if plots and self.comm.rank == 0:
             from fenics_kl.output.plots import plot_deformed, plot_meridian, plot_results

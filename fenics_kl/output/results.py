@@ -138,3 +138,35 @@ def _clean(value):
     if isinstance(value, (list, tuple)):
         return [_clean(v) for v in value]
     return value
+
+
+#: a results folder's scene (units, references, description: for the pictures and the report)
+SCENE_FILE = "scene.json"
+
+
+def save_scene(directory: Path, scene) -> Path:
+    """``DIR/scene.json``: the scene's file path and data (what the report and the pictures
+    read the units and references from)."""
+    where = Path(scene.path)
+    path = Path(directory) / SCENE_FILE
+    text = json.dumps({"path": str(where.resolve()) if where.is_file() else scene.path,
+                       "data": scene.raw}, indent=1, default=str)
+    path.write_text(text + "\n")
+    return path
+
+
+def read_scene(directory: Path):
+    """The :class:`~fenics_kl.scene.Scene` of ``DIR/scene.json`` (None when the folder has
+    none; :class:`~fenics_kl.scene.SceneError` when it no longer validates)."""
+    from fenics_kl.scene import SceneError, parse_scene
+
+    path = Path(directory) / SCENE_FILE
+    if not path.is_file():
+        return None
+    try:
+        saved = json.loads(path.read_text())
+        return parse_scene(saved["data"], saved.get("path", str(path)))
+    except (ValueError, KeyError, TypeError) as error:
+        if isinstance(error, SceneError):
+            raise
+        raise SceneError(f"{path}: unreadable ({error})") from None
