@@ -18,9 +18,17 @@ The changes handled (dolfinx's ChangeLog and sources of 0.10/0.11):
 both versions: the assembly of vectors and matrices into given PETSc objects, lifting,
 ``set_bc``, ``Function.x.petsc_vec``, ``fem.Expression``, ``VTXWriter``.)
 
-Not version-dependent, but kept here because it works around a form-compiler behaviour:
-FFCx reads the quadrature degree from each integral's metadata only, never from
-``form_compiler_options`` (:func:`with_quadrature_degree`).
+Not version-dependent, but kept here because they work around form-compiler behaviours of
+both versions:
+
+* FFCx reads the quadrature degree from each integral's metadata only, never from
+  ``form_compiler_options`` (:func:`with_quadrature_degree`);
+* UFL orders the operands of a sum or product of constants by their ``repr``, which ends with
+  the constant's global count as a decimal string: constants numbered 9 and 10 sort as "10" <
+  "9", so the same model built twice in one process can give a form of another signature and
+  a new compilation (seen on Scordelis–Lo's second build; reproduced with ``a * b`` of two
+  constants numbered 9 and 10). :func:`constant` zero-pads the count in the ``repr``: the
+  order is then the numeric one, the one of every first build.
 """
 
 from __future__ import annotations
@@ -99,3 +107,11 @@ def with_quadrature_degree(form: ufl.Form, degree: int) -> ufl.Form:
 def quadrature_metadata(degree: int) -> dict[str, int]:
     """Measure metadata fixing the quadrature degree (see :func:`with_quadrature_degree`)."""
     return {"quadrature_degree": int(degree)}
+
+
+def constant(domain, value) -> fem.Constant:
+    """``fem.Constant(domain, value)`` whose place among the operands of UFL sums and products
+    does not depend on how many constants the process created before (module docstring)."""
+    c = fem.Constant(domain, PETSc.ScalarType(value) if np.isscalar(value) else value)
+    c._repr = f"Constant({c.ufl_domain()!r}, {c.ufl_shape!r}, {c.count():012d})"
+    return c

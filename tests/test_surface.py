@@ -442,3 +442,30 @@ def test_clamped_circular_plate_large_deflection():
     solve(meridian_problem, q, iterations=25, rtol=1e-8)
     reference = meridian.probes[0].value(meridian.u)
     assert -centre_deflection(model) == pytest.approx(reference, rel=3e-3)
+
+
+@pytest.mark.compat
+def test_a_model_built_again_compiles_nothing_new():
+    """UFL orders the constant operands of sums and products by their repr, which ends with
+    the global count: built again once the count passes a power of ten (9 -> 10), a model
+    gave a form of another signature and a new compilation. With ``compat.constant`` the same
+    scene gives the same form signatures however many constants the process made before."""
+    import basix.ufl
+    import ufl
+    from conftest import SCENES
+
+    from fenics_kl.models.build import build_model
+    from fenics_kl.scene import load_scene
+
+    domain = ufl.Mesh(basix.ufl.element("Lagrange", "triangle", 1, shape=(2,)))
+    scene = load_scene(SCENES / "scordelis-lo.toml")
+
+    def signatures():
+        model = build_model(scene)
+        return model.internal_energy.signature(), model.load_potential.signature()
+
+    first = signatures()
+    for power in (10, 100, 1000):  # the next build's constants straddle the power of ten
+        while ufl.Constant(domain).count() % power != power - 3:  # one shared counter
+            pass
+        assert signatures() == first

@@ -12,8 +12,8 @@ from collections.abc import Callable
 import numpy as np
 import ufl
 from dolfinx import fem
-from petsc4py import PETSc
 
+from fenics_kl import compat
 from fenics_kl.constitutive import Material
 from fenics_kl.discretisation import BoundaryConditions
 from fenics_kl.models.problem import ShellModel
@@ -24,7 +24,7 @@ LOAD_ORDER = ("pressure", "point", "line", "self_weight", "moment")
 
 def material_constants(domain, material: dict) -> Material:
     def constant(value):
-        return fem.Constant(domain, PETSc.ScalarType(value))
+        return compat.constant(domain, value)
 
     rho = material["rho"] if material["rho"] is not None else 0.0
     return Material(constant(material["E"]), constant(material["nu"]),
@@ -97,7 +97,7 @@ def assemble_model(
     effects = scene.effects
 
     def constant(value):
-        return fem.Constant(domain, PETSc.ScalarType(value))
+        return compat.constant(domain, value)
 
     u = fem.Function(disc.V, name="displacement")
     penalty = constant(penalty_for_degree(scene.solver["penalty"], scene.mesh["degree"]))

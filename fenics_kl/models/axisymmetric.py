@@ -24,8 +24,8 @@ import numpy as np
 import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
-from petsc4py import PETSc
 
+from fenics_kl import compat
 from fenics_kl.discretisation import BoundaryConditions, EdgeSet, SurfaceFrame
 
 #: facet tags of the meridian mesh
@@ -191,7 +191,7 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD):
             raise SceneError(f"{scene.path}: loads.point.position: the axisymmetric model "
                              "takes point loads at the pole only, [0, z]")
         ds = ufl.Measure("ds", domain=disc.mesh, subdomain_data=disc.facet_tags)(INNER)
-        return -fem.Constant(disc.mesh, PETSc.ScalarType(force[-1])) * u[1] * ds
+        return -compat.constant(disc.mesh, force[-1]) * u[1] * ds
 
     def line_load(entry, u, force):
         edge = disc.edge(end_tag(entry["boundary"]))

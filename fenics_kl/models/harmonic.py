@@ -79,7 +79,7 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
-from fenics_kl import kinematics
+from fenics_kl import compat, kinematics
 from fenics_kl.discretisation import EdgeSet, SurfaceFrame
 from fenics_kl.models.assembly import penalty_for_degree, primary_load_magnitude
 from fenics_kl.models.axisymmetric import end_tag
@@ -194,7 +194,7 @@ class HarmonicOperator:
         self.W = fem.functionspace(msh, ("Lagrange", degree, (3,)))
 
         def constant(value):
-            return fem.Constant(msh, PETSc.ScalarType(value))
+            return compat.constant(msh, value)
 
         self.n, self.C, self.S = constant(0.0), constant(1.0), constant(0.0)
         hd = HarmonicDiscretisation(disc, model.u, self.n, self.C, self.S)
