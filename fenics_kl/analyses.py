@@ -6,6 +6,11 @@ asked), writes every converged state as it goes (the run's files:
 :class:`fenics_kl.output.recorder.Recorder`) and returns the summary that ``summary.json``
 holds.
 
+A path analysis is its events (:func:`path_events`: converged points, located critical
+points, a branch switch, checkpoints, failures; :mod:`fenics_kl.solvers.events`), each handed
+to the run's :class:`PathRecord` (summary, files, console) and then to the stop rules
+(:func:`stop_rule`).
+
 Before anything is written, :func:`claim_output` checks the output folder and takes its lock
 (:class:`fenics_kl.output.state.FolderLock`): a refused command changes nothing on disk.
 The console (log level INFO) gets a compact progress line every :data:`PROGRESS_SECONDS`, a
@@ -19,7 +24,7 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,7 +49,10 @@ from fenics_kl.output.state import (
 )
 from fenics_kl.scene import Scene, SceneError
 from fenics_kl.solvers import newton
+from fenics_kl.solvers.continuation import Continuation, ContinuationSettings
+from fenics_kl.solvers.events import BranchSwitch, Checkpoint, CriticalPointLocated, Failure
 from fenics_kl.solvers.protocol import State
+from fenics_kl.solvers.stability import StablePoint, follow
 
 log = logging.getLogger("fenics_kl")
 
@@ -304,26 +312,27 @@ def run_modal(run: Run) -> bool:
     return True
 
 
-def run_path(run: Run) -> bool:
-    """Arclength continuation from the unloaded state; a row per converged point, stability
-    (inertia, frequencies) at each when asked, limit points where the load turns."""
-    from fenics_kl.solvers.continuation import Continuation, ContinuationSettings
-    from fenics_kl.solvers.events import Failure
-    from fenics_kl.solvers.stability import StablePoint, follow
+#: what the path analysis yields (:func:`path_events`)
+PathEvent = StablePoint | CriticalPointLocated | BranchSwitch | Checkpoint | Failure
 
+
+def path_settings(run: Run) -> ContinuationSettings:
+    """The scene's ``[path]`` table as the continuation's step control (physical loads,
+    probes by name, the RMS displacement scale as a vector norm)."""
     scene, problem = run.scene, run.problem
     control = scene.path_control
     probes = {p.name: p for p in run.model.probes}
     stop_probe = probes.get(control["stop_probe"])
+    probe = None
+    if stop_probe is not None:
+        x0 = problem.create_vector()
+        x0.set(0.0)
+        probed = problem.displacement(State(x0, 0.0))
 
-    x0 = problem.create_vector()
-    x0.set(0.0)
-    probed = problem.displacement(State(x0, 0.0)) if stop_probe is not None else None
+        def probe(x, load):
+            return stop_probe.value(problem.displacement(State(x, load), probed))
 
-    def probe(x, load):
-        return stop_probe.value(problem.displacement(State(x, load), probed))
-
-    settings = ContinuationSettings(
+    return ContinuationSettings(
         load_scale=primary_load_magnitude(scene),
         ds=control["step"], ds_min=control["min_step"], ds_max=control["max_step"],
         desired_iterations=control["target_iterations"], max_failures=control["max_failures"],
@@ -332,84 +341,126 @@ def run_path(run: Run) -> bool:
         constraint=control["constraint"], target_load=control["stop_load"],
         max_arclength=control["max_arclength"],
         displacement_scale=_norm_scale(run, control["displacement_scale"]),
-        probe=probe if stop_probe is not None else None,
+        probe=probe,
         probe_target=control["stop_value"] if stop_probe is not None else None,
         control=_control_vector(run, probes.get(control["control_probe"])),
     )
-    watched = run.inertia or run.frequencies > 0
+
+
+def start_path(run: Run, settings: ContinuationSettings) -> Continuation:
+    """The continuation from the unloaded state (an :class:`AnalysisError` when its tangent
+    is singular there)."""
+    x0 = run.problem.create_vector()
+    x0.set(0.0)
     # the monitor reads the inertia from the factorisation the path computed at each state
-    tangent = run.stability().tangent_solver if watched else None
+    tangent = run.stability().tangent_solver if watches_stability(run) else None
     singular = ("the tangent at the unloaded state is singular ({}): a rigid motion or a "
                 "mechanism is left free; fix it with a boundary condition or a [[supports]] entry")
     try:
-        continuation = Continuation(problem, x0, 0.0, settings, tangent=tangent)
+        continuation = Continuation(run.problem, x0, 0.0, settings, tangent=tangent)
     except PETSc.Error as error:  # MUMPS: a zero pivot in the first factorisation
         raise AnalysisError(singular.format(f"PETSc error {error.ierr} in its "
                                             "factorisation")) from None
     if not math.isfinite(continuation.u_scale):
         raise AnalysisError(singular.format("its linear response is not finite"))
-    key = scene_hash(scene.raw)
+    return continuation
+
+
+def watches_stability(run: Run) -> bool:
+    """Whether the path computes its stability (inertia or frequencies) at every point."""
+    return run.inertia or run.frequencies > 0
+
+
+def path_points(run: Run, continuation: Continuation, resume) -> Iterator[StablePoint | Failure]:
+    """The converged points of the path (with their stability when it is watched) and its
+    failures (:func:`fenics_kl.solvers.stability.follow`)."""
+    if watches_stability(run):
+        return follow(continuation, run.stability(), locate=run.inertia, resume=resume,
+                      switch_branch=run.switch_branch)
+    return (StablePoint(point, None) for point in continuation.steps(resume[0] if resume else None))
+
+
+def path_events(points: Iterable[StablePoint | Failure], checkpoints: Checkpoints,
+                comm: MPI.Comm, record) -> Iterator[PathEvent]:
+    """The events of the path analysis in order: per converged point of ``points`` the
+    critical points located since the point before (:class:`CriticalPointLocated`), a
+    :class:`BranchSwitch` before the first point of the secondary branch, the point itself
+    (``StablePoint``) and, when its resume state is due (``checkpoints``) or a stop was
+    requested, a :class:`Checkpoint`; a ``Failure`` where it happens.
+
+    ``record`` (a :class:`PathRecord`) must have recorded each event before the next is asked
+    for: whether a point is critical, and so due for a checkpoint, is known once it is
+    recorded (``record.critical_at_last_point``; the harmonic check finds its own)."""
+    switched = False
+    for event in points:
+        if isinstance(event, Failure):
+            yield event
+            continue
+        point = event.point
+        for critical in event.critical:
+            yield CriticalPointLocated(critical, point.step)
+        if point.branch == 1 and not switched:
+            switched = True
+            yield BranchSwitch(point)
+        yield event
+        interrupted = stop_requested(comm)
+        if interrupted or checkpoints.due(critical=record.critical_at_last_point):
+            negative = event.state.negative if event.state is not None else None
+            yield Checkpoint(point, negative, interrupted)
+
+
+def stop_rule(run: Run, event: PathEvent) -> str | None:
+    """Why the path stops at ``event`` (None: it goes on): the first limit point or
+    bifurcation when ``[path]`` asks; a :class:`Checkpoint` of a requested stop ends the
+    run with KeyboardInterrupt (``--resume`` goes on from it)."""
+    control = run.scene.path_control
+    if isinstance(event, Checkpoint) and event.interrupted:
+        log.warning("interrupted at step %d (checkpoint saved there)", event.step)
+        run.summary["status"] = f"interrupted after step {event.step}"
+        raise KeyboardInterrupt
+    if not isinstance(event, StablePoint):
+        return None
+    step = event.point.step
+    if control["stop_at_limit"] and any(c.kind == "limit" for c in event.critical):
+        return f"stopped at the first limit point (step {step})"
+    harmonic = any(b.get("n", 0) > 0 for b in run.summary.get("bifurcations", []))
+    if control["stop_at_bifurcation"] and (
+            harmonic or any(c.kind == "bifurcation" for c in event.critical)):
+        return f"stopped at the first bifurcation (step {step})"
+    return None
+
+
+def run_path(run: Run) -> bool:
+    """Arclength continuation from the unloaded state; a row per converged point, stability
+    (inertia, frequencies) at each when asked, limit points where the load turns: the path's
+    events (:func:`path_events`) each recorded (:class:`PathRecord`), then checked against
+    the stop rules (:func:`stop_rule`)."""
+    settings = path_settings(run)
+    continuation = start_path(run, settings)
+    key = scene_hash(run.scene.raw)
     resume = _resume(run, key) if run.resume else None
     for observer in run.observers:
         observer.start(run, continuation, resume)
-    stopped, pending = None, None
-    checkpoints = Checkpoints(run.comm)
     progress = Progress(run, settings)
-    negative_before = resume[1] if resume else None
-    points = (
-        follow(continuation, run.stability(), locate=run.inertia, resume=resume,
-               switch_branch=run.switch_branch) if watched
-        else (StablePoint(point, None)
-              for point in continuation.steps(resume[0] if resume else None))
-    )
-    for stable in points:
-        if isinstance(stable, Failure):
-            _report_failure(run, stable)
-            continue
-        point = stable.point
-        known = _critical_count(run)
-        for critical in stable.critical:
-            entry = _critical_point(run, critical, point.step)
-            run.summary["limit_points"].append(entry)
-            _report_critical(run, entry, len(run.summary["limit_points"]))
-        if stable.state is not None:
-            _report_stability(point.step, negative_before, stable.state.negative)
-            negative_before = stable.state.negative
-        extra = {"negative_eigenvalues": stable.state.negative} if run.inertia else {}
-        if run.switch_branch:
-            extra["branch"] = point.branch
-            if point.branch == 1 and "branch_switch" not in run.summary:
-                run.summary["branch_switch"] = {"step": point.step, "load": point.load}
-        if stable.state is not None and stable.state.message:
-            log.warning("step %d: %s", point.step, stable.state.message)
-        run.summary["arclength"] = point.arclength
-        for observer in run.observers:
-            extra.update(observer.point(run, point))
-        frequencies = stable.state.frequencies if stable.state is not None else None
-        modes = stable.state.modes if stable.state is not None else None
-        run.record(point.step, point.x, point.load, point.iterations, extra, frequencies,
-                   point.ds, modes, checkpoint=False)
-        progress.report(point, extra.get("negative_eigenvalues"),
-                        force=_critical_count(run) > known)
-        pending = (point, stable.state.negative if stable.state is not None else None)
-        interrupted = stop_requested(run.comm)
-        if interrupted or checkpoints.due(critical=_critical_count(run) > known):
-            _checkpoint(run, pending, key, continuation)
-            pending = None
-        if interrupted:
-            log.warning("interrupted at step %d (checkpoint saved there)", point.step)
-            run.summary["status"] = f"interrupted after step {point.step}"
-            raise KeyboardInterrupt
-        if control["stop_at_limit"] and any(c.kind == "limit" for c in stable.critical):
-            stopped = f"stopped at the first limit point (step {point.step})"
+    record = PathRecord(run, continuation, key, progress, resume)
+    stopped = None
+    events = path_events(path_points(run, continuation, resume), Checkpoints(run.comm),
+                         run.comm, record)
+    for event in events:
+        record.record(event)
+        stopped = stop_rule(run, event)
+        if stopped is not None:
             break
-        harmonic = any(b.get("n", 0) > 0 for b in run.summary.get("bifurcations", []))
-        if control["stop_at_bifurcation"] and (
-                harmonic or any(c.kind == "bifurcation" for c in stable.critical)):
-            stopped = f"stopped at the first bifurcation (step {point.step})"
-            break
-    if pending is not None:
-        _checkpoint(run, pending, key, continuation)
+    if record.unsaved is not None:
+        record.record(record.unsaved)
+    return _end_path(run, continuation, progress, stopped)
+
+
+def _end_path(run: Run, continuation: Continuation, progress: Progress,
+              stopped: str | None) -> bool:
+    """The path's counters, status and stop criterion into the summary; the console's last
+    progress line and table of critical points. False when the path failed."""
+    control = run.scene.path_control
     run.summary["failed_increments"] += continuation.failed_increments
     run.summary["failures"] = [{"after_step": step, "step_length": ds, "reason": reason}
                                for step, ds, reason in continuation.failure_log]
@@ -437,15 +488,79 @@ def run_path(run: Run) -> bool:
     return not failed
 
 
-def _report_failure(run: Run, failure) -> None:
-    """A :class:`~fenics_kl.solvers.events.Failure` of the path analysis: into
-    ``summary["path_failures"]`` (written at once) and on the console."""
-    entry = {"what": failure.what, "step": failure.step, "load": failure.load,
-             "reason": failure.reason}
-    run.summary.setdefault("path_failures", []).append(entry)
-    run.checkpoint()
-    log.error("step %d: %s at load %.6e failed (%s); the path goes on where it was",
-              failure.step, failure.what, failure.load, failure.reason)
+class PathRecord:
+    """The path analysis's events into the run's summary, files and console
+    (:meth:`record`, one handler per event type)."""
+
+    def __init__(self, run: Run, continuation: Continuation, key: str, progress: Progress,
+                 resume):
+        self.run, self.continuation, self.key, self.progress = run, continuation, key, progress
+        self.negative = resume[1] if resume else None  # the count at the last point
+        self.known = _critical_count(run)  # critical points found up to the last point
+        #: whether the last point recorded found a critical point (its own or an observer's)
+        self.critical_at_last_point = False
+        #: the :class:`Checkpoint` of the last point recorded, until it is saved
+        self.unsaved: Checkpoint | None = None
+        self.handlers = {CriticalPointLocated: self.critical, BranchSwitch: self.branch_switch,
+                         Checkpoint: self.checkpoint, Failure: self.failure}
+
+    def record(self, event: PathEvent) -> None:
+        self.handlers.get(type(event), self.point)(event)
+
+    def critical(self, event: CriticalPointLocated) -> None:
+        """Into ``summary["limit_points"]`` and a console line."""
+        summary = self.run.summary
+        summary["limit_points"].append(_critical_point(self.run, event.critical, event.step))
+        _report_critical(self.run, summary["limit_points"][-1], len(summary["limit_points"]))
+
+    def branch_switch(self, event: BranchSwitch) -> None:
+        self.run.summary["branch_switch"] = {"step": event.step, "load": event.load}
+
+    def point(self, stable: StablePoint) -> None:
+        """A converged point: its row (stability, branch, the observers' columns), fields
+        and progress line."""
+        run, point, state = self.run, stable.point, stable.state
+        if state is not None:
+            _report_stability(point.step, self.negative, state.negative)
+            self.negative = state.negative
+        extra = {"negative_eigenvalues": state.negative} if run.inertia else {}
+        if run.switch_branch:
+            extra["branch"] = point.branch
+        if state is not None and state.message:
+            log.warning("step %d: %s", point.step, state.message)
+        run.summary["arclength"] = point.arclength
+        for observer in run.observers:
+            extra.update(observer.point(run, point))
+        run.record(point.step, point.x, point.load, point.iterations, extra,
+                   state.frequencies if state is not None else None, point.ds,
+                   state.modes if state is not None else None, checkpoint=False)
+        found = _critical_count(run)
+        self.critical_at_last_point, self.known = found > self.known, found
+        self.progress.report(point, extra.get("negative_eigenvalues"),
+                             force=self.critical_at_last_point)
+        self.unsaved = Checkpoint(point, state.negative if state is not None else None)
+
+    def checkpoint(self, event: Checkpoint) -> None:
+        """summary.json rewritten; with a folder, the resume state of ``event.point``."""
+        run = self.run
+        run.checkpoint()
+        self.unsaved = None
+        if run.out is None:  # a run without folder keeps nothing to resume from
+            return
+        counters = {"newton_iterations": run.summary["newton_iterations"],
+                    "failed_increments": run.summary["failed_increments"]
+                    + self.continuation.failed_increments}
+        save_path_state(run.out, run.comm, event.point, event.negative, self.key, counters)
+
+    def failure(self, failure: Failure) -> None:
+        """Into ``summary["path_failures"]`` (written at once) and on the console."""
+        run = self.run
+        entry = {"what": failure.what, "step": failure.step, "load": failure.load,
+                 "reason": failure.reason}
+        run.summary.setdefault("path_failures", []).append(entry)
+        run.checkpoint()
+        log.error("step %d: %s at load %.6e failed (%s); the path goes on where it was",
+                  failure.step, failure.what, failure.load, failure.reason)
 
 
 def stop_criterion(control: dict) -> str | None:
@@ -661,17 +776,6 @@ class Checkpoints:
 def _critical_count(run: Run) -> int:
     """Critical points found so far (limit points and harmonic bifurcations)."""
     return len(run.summary["limit_points"]) + len(run.summary.get("bifurcations", []))
-
-
-def _checkpoint(run: Run, pending, key: str, continuation) -> None:
-    point, negative = pending
-    run.checkpoint()
-    if run.out is None:  # a run without folder keeps nothing to resume from
-        return
-    counters = {"newton_iterations": run.summary["newton_iterations"],
-                "failed_increments": run.summary["failed_increments"]
-                + continuation.failed_increments}
-    save_path_state(run.out, run.comm, point, negative, key, counters)
 
 
 def _resume(run: Run, key: str):

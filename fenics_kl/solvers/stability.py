@@ -34,7 +34,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from fenics_kl.solvers.continuation import Continuation, PathPoint
-from fenics_kl.solvers.events import Failure
+from fenics_kl.solvers.events import CriticalPoint, Failure
 from fenics_kl.solvers.linear import Tangent, ldlt
 from fenics_kl.solvers.newton import lu_mumps
 from fenics_kl.solvers.protocol import Problem
@@ -68,31 +68,6 @@ class StabilityState:
     frequencies: np.ndarray = field(default_factory=lambda: np.zeros(0))  # signed, Hz
     message: str = ""  # non-empty when the eigensolve fell short
     modes: list = field(default_factory=list)  # the eigenvectors of omega2 (PETSc.Vec)
-
-
-@dataclass
-class CriticalPoint:
-    """A located critical point between two path points."""
-
-    point: PathPoint
-    kind: str  # "limit" or "bifurcation"
-    omega2: float  # crossing eigenvalue there (~ 0)
-    frequency: float  # signed, Hz
-    work_ratio: float  # |phi . dR/dload| / (|phi| |dR/dload|)
-    negative_before: int
-    negative_after: int
-    evaluations: int  # correctors solved to locate it
-    load_bracket: tuple[float, float]
-    mode: PETSc.Vec | None = None
-    #: the located load: ``point.load``, or, when a corrector failed inside the bracket (close
-    #: to a singular augmented system, e.g. at a multiple bifurcation), the linear
-    #: interpolation of the crossing eigenvalue's zero between the bracket's converged ends
-    load: float = math.nan
-    interpolated: bool = False
-
-    def __post_init__(self):
-        if math.isnan(self.load):
-            self.load = self.point.load
 
 
 @dataclass(frozen=True)
