@@ -47,7 +47,7 @@ from fenics_kl.output.state import (
     saved_scalars,
     scene_hash,
 )
-from fenics_kl.scene import Scene, SceneError
+from fenics_kl.scene import Scene, check_run
 from fenics_kl.solvers import newton
 from fenics_kl.solvers.continuation import Continuation, ContinuationSettings
 from fenics_kl.solvers.events import BranchSwitch, Checkpoint, CriticalPointLocated, Failure
@@ -861,19 +861,15 @@ def claim_output(scene: Scene, out: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
                  resume: bool = False, overwrite: bool = False) -> OutputFolder:
     """Check ``out`` for a run of ``scene`` and take its lock (collective).
 
-    Refused, with nothing written: a folder another run holds (:class:`FolderError`); a new
-    run into a folder holding results, unless ``overwrite`` (which then removes them); a
-    resume without a saved state of this scene and rank count (:class:`ResumeError`). A
-    resume of a run that is complete returns with ``nothing_to_do`` set and no lock taken.
+    Refused, with nothing written: a scene that cannot run so
+    (:func:`fenics_kl.scene.check_run`, a :class:`SceneError`); a folder another run holds
+    (:class:`FolderError`); a new run into a folder holding results, unless ``overwrite``
+    (which then removes them); a resume without a saved state of this scene and rank count
+    (:class:`ResumeError`). A resume of a run that is complete returns with ``nothing_to_do``
+    set and no lock taken.
     """
     out = Path(out)
-    if scene.analysis not in ANALYSES:
-        raise SceneError(
-            f"{scene.path}: scene.analysis: {scene.analysis!r} is not available in this version; "
-            f"available: {', '.join(ANALYSES)}"
-        )
-    if resume and scene.analysis != "path":
-        raise SceneError(f"{scene.path}: scene.analysis: --resume continues path analyses only")
+    check_run(scene, resume)
     holder = lock_holder(out, comm)
     if holder is not None:
         raise FolderError(f"{out}: in use by another run ({holder}); wait for it to end or "
@@ -944,12 +940,9 @@ def compute(scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
             resume: bool = False, on_point: Callable[[dict, object], None] | None = None) -> Run:
     """Build and run ``scene``; the finished :class:`Run` (``run.summary``, ``run.writer.rows``,
     ``run.displacement()``). ``out``: a folder already claimed (:func:`claim_output`), or None
-    to write nothing; ``on_point``: see :class:`Run`."""
-    if scene.analysis not in ANALYSES:
-        raise SceneError(
-            f"{scene.path}: scene.analysis: {scene.analysis!r} is not available in this version; "
-            f"available: {', '.join(ANALYSES)}"
-        )
+    to write nothing; ``on_point``: see :class:`Run`. The scene is checked first
+    (:func:`fenics_kl.scene.check_run`)."""
+    check_run(scene, resume)
     run = Run(scene, out, comm, resume, on_point)
     converged = False
     try:

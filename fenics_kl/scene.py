@@ -458,6 +458,17 @@ def set_value(data: dict, key: str, value: Any, prefix: str = "") -> None:
             node = node[step]
 
 
+def check_run(scene: Scene, resume: bool = False) -> None:
+    """What a run of ``scene`` asks beyond its keys, checked before anything is built or
+    written (a one-line :class:`SceneError`): an analysis of this version (a scene changed
+    after parsing may name another) and, to ``resume`` a run, a path analysis."""
+    if scene.analysis not in ANALYSES:
+        raise SceneError(f"{scene.path}: scene.analysis: {scene.analysis!r} is not available "
+                         f"in this version; available: {', '.join(ANALYSES)}")
+    if resume and scene.analysis != "path":
+        raise SceneError(f"{scene.path}: scene.analysis: --resume continues path analyses only")
+
+
 def _key_path(steps: list[str | int]) -> str:
     text = ""
     for step in steps:

@@ -152,3 +152,41 @@ def test_path_defaults_are_the_continuation_defaults():
     assert not set(pairs) & set(path.raw["path"])  # the scene sets none of them
     for key, name in pairs.items():
         assert path.path_control[key] == getattr(defaults, name), key
+
+
+def test_a_run_is_checked_before_anything_is_built():
+    """``check_run``: a resume of a non-path scene and an analysis this version does not have
+    (a scene changed after parsing) are one-line errors naming the file and the key."""
+    import dataclasses
+
+    from fenics_kl.scene import check_run, load_scene
+
+    plate = load_scene(SCENES / "clamped-plate.toml")
+    check_run(plate)
+    with pytest.raises(SceneError) as error:
+        check_run(plate, resume=True)
+    assert str(error.value) == (f"{SCENES / 'clamped-plate.toml'}: scene.analysis: --resume "
+                                "continues path analyses only")
+    check_run(load_scene(SCENES / "cap-lambda5.toml"), resume=True)
+    with pytest.raises(SceneError, match=r"scene\.analysis: 'creep' is not available in this "
+                       r"version; available: static, path, modal, buckling$"):
+        check_run(dataclasses.replace(plate, analysis="creep"))
+
+
+def test_every_analysis_a_scene_may_name_is_computed():
+    from fenics_kl import analyses
+    from fenics_kl.scene import ANALYSES
+
+    assert set(analyses.ANALYSES) == set(ANALYSES)
+
+
+def test_resume_of_a_static_scene_exits_2_and_touches_nothing(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    result = fenics_kl("run", str(SCENES / "clamped-plate.toml"), "--resume", str(out),
+                       check=False)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.strip().endswith("scene.analysis: --resume continues path analyses "
+                                          "only")
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert list(out.iterdir()) == []
