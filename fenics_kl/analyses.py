@@ -501,11 +501,13 @@ class PathRecord:
         self.critical_at_last_point = False
         #: the :class:`Checkpoint` of the last point recorded, until it is saved
         self.unsaved: Checkpoint | None = None
-        self.handlers = {CriticalPointLocated: self.critical, BranchSwitch: self.branch_switch,
-                         Checkpoint: self.checkpoint, Failure: self.failure}
+        self.handlers = {StablePoint: self.point, CriticalPointLocated: self.critical,
+                         BranchSwitch: self.branch_switch, Checkpoint: self.checkpoint,
+                         Failure: self.failure}
 
     def record(self, event: PathEvent) -> None:
-        self.handlers.get(type(event), self.point)(event)
+        """``event`` handed to the handler of its type."""
+        self.handlers[type(event)](event)
 
     def critical(self, event: CriticalPointLocated) -> None:
         """Into ``summary["limit_points"]`` and a console line."""
