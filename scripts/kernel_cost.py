@@ -27,6 +27,7 @@ from dolfinx.fem import petsc as fem_petsc
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from fenics_kl import compat  # noqa: E402
 from fenics_kl.compat import with_quadrature_degree  # noqa: E402
 from fenics_kl.models.build import build_model  # noqa: E402
 from fenics_kl.models.problem import JIT_OPTIONS  # noqa: E402
@@ -91,7 +92,7 @@ def measure(path: str, degree: int, quadrature: int | None, repeat: int) -> list
                     fem_petsc.assemble_matrix(A, compiled)
                     A.assemble()
             else:
-                b = fem_petsc.create_vector(compiled)
+                b = compat.create_vector(compiled)
 
                 def assemble(b=b, compiled=compiled):
                     with b.localForm() as local:
