@@ -31,6 +31,7 @@ from pathlib import Path
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from fenics_kl import compat
 from fenics_kl.models.assembly import primary_load_magnitude
 from fenics_kl.models.build import analysis_error, build_model
 from fenics_kl.models.problem import ShellProblem
@@ -134,6 +135,7 @@ class Run:
             "dofs": self.problem.size,
             "ranks": comm.size,
             "terms": self.model.terms,
+            "versions": compat.toolchain_versions(),
             "wall_time_s": 0.0,
             "jit_time_s": self.problem.jit_time,
             "converged": False,

@@ -115,3 +115,18 @@ def constant(domain, value) -> fem.Constant:
     c = fem.Constant(domain, PETSc.ScalarType(value) if np.isscalar(value) else value)
     c._repr = f"Constant({c.ufl_domain()!r}, {c.ufl_shape!r}, {c.count():012d})"
     return c
+
+
+def toolchain_versions() -> dict[str, str]:
+    """The versions of the toolchain a result was computed with: dolfinx, basix, UFL, FFCx,
+    PETSc and SLEPc (the libraries' versions, not only their bindings')."""
+    import basix
+    import ffcx
+    from slepc4py import SLEPc
+
+    def dotted(version) -> str:
+        return ".".join(str(v) for v in version)
+
+    return {"dolfinx": dolfinx.__version__, "basix": basix.__version__,
+            "ufl": ufl.__version__, "ffcx": ffcx.__version__,
+            "petsc": dotted(PETSc.Sys.getVersion()), "slepc": dotted(SLEPc.Sys.getVersion())}

@@ -143,6 +143,27 @@ def test_in_memory_arrays_match_the_folder_of_the_cli(tmp_path, monkeypatch):
     assert limit["load"] == pytest.approx(summary["limit_points"][0]["load"], rel=1e-8)
 
 
+@pytest.mark.compat
+def test_the_summary_names_the_toolchain_it_was_computed_with(tmp_path, monkeypatch):
+    """``summary.json`` ``versions``: the libraries of this process (so a result says which of
+    the two toolchains made it), the PETSc and SLEPc libraries' versions, not their bindings'."""
+    import basix
+    import dolfinx
+    import ufl
+    from petsc4py import PETSc
+    from slepc4py import SLEPc
+
+    monkeypatch.chdir(tmp_path)
+    versions = kl.run(kl.load(CAP, TO_LIMIT)).summary["versions"]
+    assert versions["dolfinx"] == dolfinx.__version__ and versions["ufl"] == ufl.__version__
+    assert versions["basix"] == basix.__version__
+    assert versions["petsc"] == ".".join(map(str, PETSc.Sys.getVersion()))
+    assert versions["slepc"] == ".".join(map(str, SLEPc.Sys.getVersion()))
+    import petsc4py  # the bindings' release is the library's (3.22 on trixie, 3.25 on sid)
+
+    assert versions["petsc"].split(".")[:2] == petsc4py.__version__.split(".")[:2]
+
+
 def test_run_into_a_folder_writes_what_the_cli_writes(tmp_path):
     out = tmp_path / "plate"
     scene = kl.load(SCENES / "clamped-plate.toml",
