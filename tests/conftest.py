@@ -10,6 +10,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -35,6 +36,23 @@ def fenics_kl(*args: str, ranks: int = 1, timeout: float = 1800, check: bool = T
         raise AssertionError(f"fenics-kl {command_line} exited {result.returncode}\n"
                              f"{result.stdout}\n{result.stderr}")
     return result
+
+
+def started_run(scene: str | Path, out: Path, lines: int, poll: float = 0.05,
+                timeout: float = 300) -> subprocess.Popen:
+    """``fenics-kl run SCENE --out OUT -q`` started in the background (stderr piped, text),
+    returned once its path.csv has more than ``lines`` lines (header included) or the run has
+    ended: the caller asserts it still runs before it signals it."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "fenics_kl", "run", str(scene), "--out", str(out), "-q"],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT, stderr=subprocess.PIPE,
+        text=True)
+    deadline, csv = time.monotonic() + timeout, Path(out) / "path.csv"
+    while time.monotonic() < deadline and process.poll() is None:
+        if csv.exists() and len(csv.read_text().splitlines()) > lines:
+            break
+        time.sleep(poll)
+    return process
 
 
 def read_results(out: Path) -> tuple[dict, list[dict[str, float]]]:

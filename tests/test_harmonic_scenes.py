@@ -10,15 +10,11 @@ non-axisymmetric bifurcation of a clamped cap with lambda >= 6 comes before that
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
-import sys
-import time
 import tomllib
 
 import pytest
-from conftest import ROOT, SCENES, fenics_kl
+from conftest import SCENES, fenics_kl, started_run
 
 from fenics_kl.scene import SceneError, parse_scene
 
@@ -82,14 +78,7 @@ def test_killed_run_keeps_its_bifurcations_and_resumes_to_the_same(lambda6, tmp_
     summary, _ = lambda6
     first = summary["bifurcations"][0]
     out = tmp_path / "killed"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "fenics_kl", "run", str(SCENE), "--out", str(out), "-q"],
-        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT)
-    deadline, path_csv = time.monotonic() + 300, out / "path.csv"
-    while time.monotonic() < deadline and process.poll() is None:
-        if path_csv.exists() and len(path_csv.read_text().splitlines()) > first["step"] + 2:
-            break
-        time.sleep(0.02)
+    process = started_run(SCENE, out, first["step"] + 2, poll=0.02)
     assert process.poll() is None, "the run ended before it could be killed"
     process.send_signal(signal.SIGKILL)
     process.wait()

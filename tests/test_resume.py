@@ -4,14 +4,10 @@ continues from the last saved state to the same path as an uninterrupted run."""
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
-import sys
-import time
 
 import pytest
-from conftest import ROOT, SCENES, fenics_kl, read_results
+from conftest import SCENES, fenics_kl, read_results, started_run
 
 
 def test_killed_path_run_resumes_to_the_uninterrupted_path(tmp_path):
@@ -21,16 +17,7 @@ def test_killed_path_run_resumes_to_the_uninterrupted_path(tmp_path):
     summary, rows = read_results(reference)
 
     out = tmp_path / "killed"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "fenics_kl", "run", scene, "--out", str(out), "-q"],
-        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT,
-    )
-    deadline = time.monotonic() + 300
-    csv = out / "path.csv"
-    while time.monotonic() < deadline and process.poll() is None:
-        if csv.exists() and len(csv.read_text().splitlines()) > 40:  # past the first limit
-            break
-        time.sleep(0.05)
+    process = started_run(scene, out, 40)  # past the first limit
     assert process.poll() is None, "the run ended before it could be killed"
     process.send_signal(signal.SIGKILL)
     process.wait()
@@ -158,16 +145,7 @@ def test_refused_commands_leave_a_finished_folder_byte_identical(tmp_path):
 def test_a_folder_in_use_is_refused_and_a_killed_runs_lock_blocks_nobody(tmp_path):
     scene = str(SCENES / "cap-lambda5.toml")
     out = tmp_path / "cap5"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "fenics_kl", "run", scene, "--out", str(out), "-q"],
-        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT,
-    )
-    deadline = time.monotonic() + 300
-    csv = out / "path.csv"
-    while time.monotonic() < deadline and process.poll() is None:
-        if csv.exists() and len(csv.read_text().splitlines()) > 40:  # past the first limit
-            break
-        time.sleep(0.05)
+    process = started_run(scene, out, 40)  # past the first limit
     assert process.poll() is None, "the run ended before a second one could try"
     for args in (["--out", str(out), "--overwrite"], ["--resume", str(out)]):
         second = fenics_kl("run", scene, *args, check=False)
@@ -225,17 +203,7 @@ def test_ctrl_c_stops_after_the_step_and_resumes_from_it(tmp_path):
     fenics_kl("run", scene, "--out", str(reference), "-q")
     _, full = read_results(reference)
     out = tmp_path / "interrupted"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "fenics_kl", "run", scene, "--out", str(out), "-q"],
-        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT, stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.monotonic() + 300
-    csv = out / "path.csv"
-    while time.monotonic() < deadline and process.poll() is None:
-        if csv.exists() and len(csv.read_text().splitlines()) > 40:
-            break
-        time.sleep(0.05)
+    process = started_run(scene, out, 40)
     assert process.poll() is None, "the run ended before it could be interrupted"
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=300)

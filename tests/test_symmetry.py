@@ -334,27 +334,15 @@ def test_symmetry_on_user_boundaries_gives_the_clamped_plate(tmp_path):
 def test_ctrl_c_inside_a_corrector_stops_cleanly(tmp_path):
     """SIGINT while a path runs (most of its time is inside SNES correctors): exit 130, every
     converged row kept, no PETSc error, no failed increment counted, the summary says why."""
-    import os
     import signal
-    import subprocess
-    import sys
-    import time
 
-    from conftest import ROOT
+    from conftest import started_run
 
     slow = PATH.replace("step = 0.1\nmax_step = 0.5", "step = 0.002\nmax_step = 0.002")
     scene = tmp_path / "slow.toml"
     scene.write_text(hemisphere("path", "[10.0, 0.0, -10.0]", slow))
     out = tmp_path / "slow"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "fenics_kl", "run", str(scene), "--out", str(out), "-q"],
-        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT, stderr=subprocess.PIPE, text=True)
-    csv = out / "path.csv"
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and process.poll() is None:
-        if csv.exists() and len(csv.read_text().splitlines()) > 10:
-            break
-        time.sleep(0.01)
+    process = started_run(scene, out, 10, poll=0.01)
     assert process.poll() is None, "the run ended before it could be interrupted"
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)
