@@ -19,6 +19,7 @@ Python import excluded; for a path it is the time to the first limit point.
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import tomllib
@@ -36,6 +37,22 @@ TOLERANCE = 1e-3
 def scene(name: str) -> dict:
     """The project's shipped ``scenes/<name>.toml`` (the peers solve the same problem)."""
     return tomllib.loads((ROOT / "scenes" / f"{name}.toml").read_text())
+
+
+def shell_data(problem: str) -> dict:
+    """The cylindrical shell of ``PROBLEMS[problem]``'s scene: ``R``, ``L``, ``phi`` (the half
+    opening angle in radians: a ``cylinder`` scene states the full opening, a
+    ``scordelis_lo`` scene the half), ``h``, ``E``, ``nu``, and where the scene has a
+    self-weight its magnitude ``q`` and ``direction``."""
+    data = scene(PROBLEMS[problem].scene)
+    geometry, material = data["geometry"], data["material"]
+    half = 0.5 if geometry["kind"] == "cylinder" else 1.0
+    shell = {"R": geometry["R"], "L": geometry["L"], "phi": half * math.radians(geometry["angle"]),
+             "h": material["thickness"], "E": material["E"], "nu": material["nu"]}
+    weight = data["loads"].get("self_weight")
+    if weight is not None:
+        shell["q"], shell["direction"] = weight["magnitude"], weight["direction"]
+    return shell
 
 
 #: the force unit of the hinged roof's published limit (Sze, Liu & Lo 2004: P / 3000 N), on

@@ -29,7 +29,6 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # spinning threads on shared cores: erratic
 
 import argparse
-import math
 import time
 from importlib.metadata import version
 
@@ -42,13 +41,6 @@ import KratosMultiphysics as KM  # noqa: E402, N817  (the Kratos idiom)
 IMPORT_S = time.perf_counter() - _start
 PROBLEM = "hinged-roof"
 ELEMENTS = kratos_shells.ELEMENTS
-
-
-def roof_data() -> dict:
-    data = common.scene(common.PROBLEMS[PROBLEM].scene)
-    geometry, material = data["geometry"], data["material"]
-    return {"R": geometry["R"], "L": geometry["L"], "phi": 0.5 * math.radians(geometry["angle"]),
-            "h": material["thickness"], "E": material["E"], "nu": material["nu"]}
 
 
 def quarter_model(d: dict, kind: str, n: int):
@@ -129,7 +121,7 @@ def main() -> None:
     parser.add_argument("--tolerance", type=float, default=common.TOLERANCE)
     args = parser.parse_args()
     KM.Logger.GetDefaultOutput().SetSeverity(KM.Logger.Severity.WARNING)
-    d = roof_data()
+    d = common.shell_data(PROBLEM)
     ref = common.reference(PROBLEM)[0]
     runs = []
     for kind in args.elements:

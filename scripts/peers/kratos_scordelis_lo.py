@@ -22,7 +22,6 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # spinning threads on shared cores: erratic
 
 import argparse
-import math
 import time
 from importlib.metadata import version
 
@@ -37,15 +36,6 @@ IMPORT_S = time.perf_counter() - _start
 PROBLEM = "scordelis-lo"
 
 
-def roof_data() -> dict:
-    data = common.scene(PROBLEM)
-    geometry, material = data["geometry"], data["material"]
-    weight = data["loads"]["self_weight"]
-    return {"R": geometry["R"], "L": geometry["L"], "phi": math.radians(geometry["angle"]),
-            "h": material["thickness"], "E": material["E"], "nu": material["nu"],
-            "load": [weight["magnitude"] * c for c in weight["direction"]]}
-
-
 def solve(d: dict, kind: str, n: int) -> dict:
     """One linear solve on the N x N quarter mesh; the run's record (without timing)."""
     model, part, node_id, cells = kratos_shells.quarter_cylinder(d, kind, n)
@@ -53,7 +43,7 @@ def solve(d: dict, kind: str, n: int) -> dict:
     properties = part.GetProperties()[1]
     for number, cell in enumerate(cells, start=1):
         load = part.CreateNewCondition(condition, number, cell, properties)
-        load.SetValue(SMA.SURFACE_LOAD, KM.Vector(d["load"]))
+        load.SetValue(SMA.SURFACE_LOAD, KM.Vector([d["q"] * c for c in d["direction"]]))
     fixed = 0
     for node in part.Nodes:
         on = []
@@ -90,7 +80,7 @@ def main() -> None:
     parser.add_argument("--tolerance", type=float, default=common.TOLERANCE)
     args = parser.parse_args()
     KM.Logger.GetDefaultOutput().SetSeverity(KM.Logger.Severity.WARNING)
-    d = roof_data()
+    d = common.shell_data(PROBLEM)
     ref = common.reference(PROBLEM)[0]
     runs = []
     for kind in args.elements:

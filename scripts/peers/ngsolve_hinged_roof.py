@@ -38,13 +38,6 @@ IMPORT_S = time.perf_counter() - _start
 PROBLEM = "hinged-roof"
 
 
-def roof_data() -> dict:
-    data = common.scene(common.PROBLEMS[PROBLEM].scene)
-    geometry, material = data["geometry"], data["material"]
-    return {"R": geometry["R"], "L": geometry["L"], "phi": 0.5 * math.radians(geometry["angle"]),
-            "h": material["thickness"], "E": material["E"], "nu": material["nu"]}
-
-
 def quarter_face(d: dict) -> OCCGeometry:
     """The quarter roof, edges named: symmetry_x (x = 0), crown (theta = 0), hinged, free."""
     cylinder = Cylinder(Pnt(0, 0, 0), X, r=d["R"], h=0.5 * d["L"])
@@ -214,7 +207,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
     ngs.SetNumThreads(args.threads)
-    d = roof_data()
+    d = common.shell_data(PROBLEM)
     ref = common.reference(PROBLEM)[0]
     geometry = quarter_face(d)
     runs = []

@@ -33,15 +33,6 @@ IMPORT_S = time.perf_counter() - _start
 PROBLEM = "scordelis-lo"
 
 
-def roof_data() -> dict:
-    data = common.scene(PROBLEM)
-    geometry, material = data["geometry"], data["material"]
-    weight = data["loads"]["self_weight"]
-    return {"R": geometry["R"], "L": geometry["L"], "phi": math.radians(geometry["angle"]),
-            "h": material["thickness"], "E": material["E"], "nu": material["nu"],
-            "q": weight["magnitude"], "direction": weight["direction"]}
-
-
 def quarter_face(d: dict) -> OCCGeometry:
     """The quarter roof: the cylinder's lateral face (axis x) cut by the wedge 0 <= theta <=
     phi (theta from +z), with the edges named by their boundary condition."""
@@ -125,7 +116,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
     ngs.SetNumThreads(args.threads)
-    d = roof_data()
+    d = common.shell_data(PROBLEM)
     ref = common.reference(PROBLEM)[0]
     geometry = quarter_face(d)
     solve(geometry, d, args.maxh[0], args.orders[0])  # first-call initialisation, untimed
