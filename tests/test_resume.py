@@ -147,6 +147,9 @@ def test_a_folder_in_use_is_refused_and_a_killed_runs_lock_blocks_nobody(tmp_pat
     out = tmp_path / "cap5"
     process = started_run(scene, out, 40)  # past the first limit
     assert process.poll() is None, "the run ended before a second one could try"
+    # frozen while the second one tries: it could otherwise finish in that time (a race
+    # that once made the resume below a "nothing to do"); a stopped process holds its lock
+    process.send_signal(signal.SIGSTOP)
     for args in (["--out", str(out), "--overwrite"], ["--resume", str(out)]):
         second = fenics_kl("run", scene, *args, check=False)
         line = _one_line(second)
