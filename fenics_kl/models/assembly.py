@@ -16,6 +16,7 @@ from dolfinx import fem
 from fenics_kl import compat
 from fenics_kl.constitutive import Material
 from fenics_kl.discretisation import BoundaryConditions
+from fenics_kl.forms import sum_forms
 from fenics_kl.models.problem import ShellModel
 from fenics_kl.terms import elastic, inertia, kink, loads
 
@@ -113,12 +114,10 @@ def assemble_model(
     if effects["curvature_coupling"]:
         terms.append("curvature coupling (exact shifter)")
     if effects["bending"]:
-        energy += kink.interior_kink_energy(disc, u, material, penalty, nonlinear)
+        energy = sum_forms([energy, kink.kink_energy(
+            disc, u, material, penalty, nonlinear, clamped=conditions.clamped_edges,
+            symmetry=conditions.symmetry_edges)])
         terms.append("interior kink penalty")
-        for edges in conditions.clamped_edges:
-            energy += kink.clamped_kink_energy(disc, u, material, edges, penalty, nonlinear)
-        for edges, plane in conditions.symmetry_edges:
-            energy += kink.symmetry_kink_energy(disc, u, material, edges, plane, penalty, nonlinear)
         if conditions.clamped_edges:
             terms.append(f"clamped-edge Nitsche terms ({len(conditions.clamped_edges)})")
         if conditions.symmetry_edges:
@@ -164,7 +163,7 @@ def assemble_model(
             else:
                 potentials.append(result)
             terms.append("point load")
-    load_potential = sum(potentials[1:], potentials[0]) if potentials else None
+    load_potential = sum_forms(potentials) if potentials else None
 
     mass = None
     if needs_mass(scene):

@@ -15,6 +15,8 @@ constant (``[solver] penalty``, default 8).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import ufl
 from dolfinx import fem
 from ufl.algorithms import expand_derivatives
@@ -22,6 +24,7 @@ from ufl.algorithms import expand_derivatives
 from fenics_kl import kinematics
 from fenics_kl.constitutive import Material, resultant
 from fenics_kl.discretisation import EdgeSet, ShellDiscretisation
+from fenics_kl.forms import sum_forms
 from fenics_kl.terms.elastic import reference_frame, strains
 
 
@@ -50,19 +53,67 @@ def _edge_energy(moment, kink, material: Material, edges: EdgeSet, penalty) -> u
     return (moment * kink + 0.5 * stiffness * kink**2) * edges.density * edges.measure
 
 
+def kink_energy(
+    disc: ShellDiscretisation, u, material: Material, penalty, nonlinear: bool = True,
+    interior: bool = True, clamped: Sequence[EdgeSet] = (),
+    symmetry: Sequence[tuple[EdgeSet, object]] = (),
+) -> ufl.Form:
+    """Every edge term of the model in one form: the symmetric interior penalty on the
+    interior edges (``interior``), the Nitsche terms of the ``clamped`` edges and of the
+    ``symmetry`` edges (pairs of edges and the unit normal of their plane).
+
+    The cell quantities are built once for all terms and, for Koiter's linear model
+    (``nonlinear`` False), the kinks are linearised together: the form is the sum of
+    :func:`interior_kink_energy`, :func:`clamped_kink_energy` and
+    :func:`symmetry_kink_energy`, built in a third of their time.
+
+    Interior edges: ``{M} (c - c_0) + alpha D / (2 h) (c - c_0)^2`` with ``c_0`` the
+    reference kink. Clamped edges: the kink against the reference normal, which is zero in
+    the reference state. Symmetry edges: the model is half of a symmetric structure, so its
+    share of the whole structure's edge term on the plane, ``1/2 ({M} c + alpha D / (2 h)
+    c^2)`` with the mirror kink ``c``, is ``M theta + alpha D / h theta^2`` with
+    ``theta = c / 2``: the clamped edge's term with ``theta`` for its kink (twice its
+    penalty). With ``c`` in place of ``theta`` the consistency term would count the moment
+    twice and the symmetry hold only through the penalty, to first order in h.
+    """
+    q = _side_quantities(disc, u, material, nonlinear)
+    # per term: moment, current kink, reference kink, kink scale, edges, penalty factor
+    terms = []
+    if interior:
+        current = kinematics.kink_angle(q["conormal"]("+"), q["normal"]("+"), q["normal"]("-"))
+        reference = kinematics.kink_angle(
+            q["conormal_ref"]("+"), q["normal_ref"]("+"), q["normal_ref"]("-"))
+        mean_moment = 0.5 * (q["moment"]("+") + q["moment"]("-"))
+        terms.append((mean_moment, current, reference, 1.0, disc.interior_edges, 1.0))
+    for edges in clamped:
+        current = kinematics.kink_angle(q["conormal"], q["normal"], q["normal_ref"])
+        terms.append((q["moment"], current, None, 1.0, edges, 1.0))
+    for edges, plane_normal in symmetry:
+        mirror = ufl.Identity(3) - 2 * ufl.outer(plane_normal, plane_normal)
+        current = kinematics.kink_angle(q["conormal"], q["normal"], mirror * q["normal"])
+        reference = kinematics.kink_angle(
+            q["conormal_ref"], q["normal_ref"], mirror * q["normal_ref"])
+        terms.append((q["moment"], current, reference, 0.5, edges, 2.0))
+    if not terms:
+        raise ValueError("kink_energy: no edges asked for")
+    currents = [term[1] for term in terms]
+    if not nonlinear:  # the reference kink plus the first-order change, all in one pass
+        currents = [(reference if reference is not None else 0) + change
+                    for change, (_, _, reference, *_rest) in
+                    zip(linearise(currents, u), terms, strict=True)]
+    forms = []
+    for current, (moment, _, reference, scale, edges, factor) in zip(currents, terms,
+                                                                     strict=True):
+        kink = current if reference is None else current - reference
+        forms.append(_edge_energy(moment, scale * kink, material, edges, factor * penalty))
+    return sum_forms(forms)
+
+
 def interior_kink_energy(
     disc: ShellDiscretisation, u, material: Material, penalty, nonlinear: bool = True
 ) -> ufl.Form:
     """Symmetric interior penalty on every interior edge, relative to the reference kink."""
-    q = _side_quantities(disc, u, material, nonlinear)
-    current = kinematics.kink_angle(q["conormal"]("+"), q["normal"]("+"), q["normal"]("-"))
-    reference = kinematics.kink_angle(
-        q["conormal_ref"]("+"), q["normal_ref"]("+"), q["normal_ref"]("-")
-    )
-    if not nonlinear:
-        current = reference + linearise(current, u)
-    mean_moment = 0.5 * (q["moment"]("+") + q["moment"]("-"))
-    return _edge_energy(mean_moment, current - reference, material, disc.interior_edges, penalty)
+    return kink_energy(disc, u, material, penalty, nonlinear)
 
 
 def clamped_kink_energy(
@@ -70,11 +121,7 @@ def clamped_kink_energy(
     nonlinear: bool = True,
 ) -> ufl.Form:
     """Nitsche condition for a clamped edge: the conormal stays the reference one."""
-    q = _side_quantities(disc, u, material, nonlinear)
-    kink = kinematics.kink_angle(q["conormal"], q["normal"], q["normal_ref"])
-    if not nonlinear:
-        kink = linearise(kink, u)  # zero in the reference state
-    return _edge_energy(q["moment"], kink, material, edges, penalty)
+    return kink_energy(disc, u, material, penalty, nonlinear, interior=False, clamped=[edges])
 
 
 def symmetry_kink_energy(
@@ -82,27 +129,17 @@ def symmetry_kink_energy(
     nonlinear: bool = True,
 ) -> ufl.Form:
     """Nitsche condition for a symmetry edge: the shell's rotation out of its symmetric
-    position, half its kink against its mirror image.
-
-    The model is half of a symmetric structure, so its share of the whole structure's edge
-    term on the plane, ``1/2 ({M} c + alpha D / (2 h) c^2)`` with the mirror kink ``c``, is
-    ``M theta + alpha D / h theta^2`` with ``theta = c / 2``: the clamped edge's term with
-    ``theta`` for its kink (twice its penalty). With ``c`` in place of ``theta`` the
-    consistency term would count the moment twice and the symmetry hold only through the
-    penalty, to first order in h.
-    """
-    q = _side_quantities(disc, u, material, nonlinear)
-    mirror = ufl.Identity(3) - 2 * ufl.outer(plane_normal, plane_normal)
-    current = kinematics.kink_angle(q["conormal"], q["normal"], mirror * q["normal"])
-    reference = kinematics.kink_angle(q["conormal_ref"], q["normal_ref"], mirror * q["normal_ref"])
-    if not nonlinear:
-        current = reference + linearise(current, u)
-    theta = 0.5 * (current - reference)
-    return _edge_energy(q["moment"], theta, material, edges, 2 * penalty)
+    position, half its kink against its mirror image (:func:`kink_energy`)."""
+    return kink_energy(disc, u, material, penalty, nonlinear, interior=False,
+                       symmetry=[(edges, plane_normal)])
 
 
-def linearise(expression, u: fem.Function):
-    """First-order part of ``expression`` in the displacement ``u`` at ``u = 0`` (Gateaux)."""
+def linearise(expressions: Sequence, u: fem.Function) -> list:
+    """First-order parts of scalar ``expressions`` in the displacement ``u`` at ``u = 0``
+    (Gateaux), differentiated in one pass (their common subexpressions once)."""
     direction = fem.Function(u.function_space)
-    derivative = expand_derivatives(ufl.derivative(expression, u, direction))
-    return ufl.replace(derivative, {u: ufl.zero(*u.ufl_shape), direction: u})
+    stacked = ufl.as_vector(list(expressions))
+    derivative = expand_derivatives(ufl.derivative(stacked, u, direction))
+    derivative = ufl.replace(derivative, {u: ufl.zero(*u.ufl_shape), direction: u})
+    return [derivative[i] for i in range(len(expressions))]
+
