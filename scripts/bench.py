@@ -163,6 +163,10 @@ def plate_scene(elements: int, coupling: bool = False):
     return parse_scene(data, "bench-plate")
 
 
+#: seconds of timed Newton iterations after which newton_iteration stops repeating
+NEWTON_SECONDS = 3.0
+
+
 def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict:
     """One Newton iteration of the clamped plate: assembly + solve, and peak memory."""
     from mpi4py import MPI
@@ -184,9 +188,14 @@ def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict
         if solver == "iterative":  # the scene's [solver] linear = "iterative"
             ksp.setOptionsPrefix("bench_")
             ksp.setFromOptions()
-        # the first iteration touches every page; then the fastest of 3 (MUMPS) or 1 (the
-        # slow iterative runs) timed iterations, the least disturbed on a shared machine
-        for _ in range(4 if solver == "mumps" else 2):
+        # the first iteration touches every page; then the fastest of the timed ones, the
+        # least disturbed on a shared machine: at least 3 (MUMPS) or 1 (the slow iterative
+        # runs), more while they take under NEWTON_SECONDS in all (at most 10): a 2-rank
+        # iteration of 0.1 s is otherwise easily one that shared its cores
+        spent = 0.0
+        for i in range(11):
+            if i >= (4 if solver == "mumps" else 2) and spent >= NEWTON_SECONDS:
+                break
             problem.comm.barrier()
             start = time.perf_counter()
             problem.residual(x, 1.0, b)
@@ -195,6 +204,7 @@ def newton_iteration(elements: int, solver: str, coupling: bool = False) -> dict
             ksp.solve(b, dx)
             problem.comm.barrier()
             timings.append(time.perf_counter() - start)
+            spent = problem.comm.bcast(spent + timings[-1] if i else 0.0, root=0)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # ru_maxrss is in kB
     return {
         "dofs": problem.size,

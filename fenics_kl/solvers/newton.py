@@ -139,7 +139,8 @@ def solve(
     """Solve ``R(x, load) = 0`` for ``x`` in place (the initial guess on entry).
 
     ``atol`` defaults to ``1e-10 |load dR/dload|`` when that is nonzero (a force scale), else
-    0 (relative test only). ``monitor(k, |R_k|, |du_k . R_{k-1}|)`` is called per iteration.
+    0 (relative test only), and to 0 for a ``linear`` problem. ``monitor(k, |R_k|,
+    |du_k . R_{k-1}|)`` is called per iteration.
     A NaN/Inf residual stops the solve at once: ``converged=False`` with a reason saying so,
     or :class:`NonFiniteResidualError` when ``raise_on_nonfinite``. ``linear``: the tangent
     solve, ``"direct"`` (MUMPS LDL^T, :data:`SYMMETRIC_DIRECT`) or ``"iterative"``
@@ -159,7 +160,9 @@ def solve(
     comm = problem.comm
     f = problem.create_vector()
     A = problem.create_matrix()
-    if atol is None:
+    if atol is None and problem.linear:  # one exact step: no force scale needed
+        atol = 0.0
+    elif atol is None:
         problem.load_derivative(x, load, f)
         atol = 1e-10 * abs(load) * problem.norm(f)
     state = {"nonfinite": None, "evaluations": 0}
