@@ -19,7 +19,6 @@ from collections.abc import Sequence
 
 import ufl
 from dolfinx import fem
-from ufl.algorithms import expand_derivatives
 
 from fenics_kl import kinematics
 from fenics_kl.constitutive import Material, resultant
@@ -28,8 +27,9 @@ from fenics_kl.forms import sum_forms
 from fenics_kl.terms.elastic import reference_frame, strains
 
 
-def _side_quantities(disc: ShellDiscretisation, u, material: Material, nonlinear: bool):
-    """Cell-level expressions, restricted later: normal moment, conormals and normals."""
+def _side_quantities(disc: ShellDiscretisation, u, at, material: Material, nonlinear: bool):
+    """Cell-level expressions, restricted later: the normal moment of ``u``, and the
+    conormal and normal of the placement ``X + at`` and of the reference."""
     ref = reference_frame(disc)
     A = kinematics.first_fundamental_form(ref.tangents)
     A_inverse = ufl.inv(A)
@@ -38,7 +38,7 @@ def _side_quantities(disc: ShellDiscretisation, u, material: Material, nonlinear
     conormal_ref = disc.outward_conormal(disc.X)
     covariant = ufl.as_vector([ufl.dot(conormal_ref, t) for t in ref.tangents])
     normal_moment = ufl.dot(covariant, moment * covariant)
-    x = disc.position(u)
+    x = disc.position(at)
     return {
         "moment": normal_moment,
         "conormal": disc.outward_conormal(x),
@@ -76,8 +76,12 @@ def kink_energy(
     penalty). With ``c`` in place of ``theta`` the consistency term would count the moment
     twice and the symmetry hold only through the penalty, to first order in h.
     """
-    q = _side_quantities(disc, u, material, nonlinear)
-    # per term: moment, current kink, reference kink, kink scale, edges, penalty factor
+    # Koiter's model (not nonlinear) takes the first-order change of each kink in ``u``: the
+    # kinks are written at the placement X + origin, origin a displacement that stays zero,
+    # and differentiated towards u (linearise)
+    origin = u if nonlinear else fem.Function(u.function_space, name="kink_origin")
+    q = _side_quantities(disc, u, origin, material, nonlinear)
+    # per term: moment, kink, reference kink (None: zero), kink scale, edges, penalty factor
     terms = []
     if interior:
         current = kinematics.kink_angle(q["conormal"]("+"), q["normal"]("+"), q["normal"]("-"))
@@ -96,17 +100,15 @@ def kink_energy(
         terms.append((q["moment"], current, reference, 0.5, edges, 2.0))
     if not terms:
         raise ValueError("kink_energy: no edges asked for")
-    currents = [term[1] for term in terms]
-    if not nonlinear:  # the reference kink plus the first-order change, all in one pass
-        currents = [(reference if reference is not None else 0) + change
-                    for change, (_, _, reference, *_rest) in
-                    zip(linearise(currents, u), terms, strict=True)]
-    forms = []
-    for current, (moment, _, reference, scale, edges, factor) in zip(currents, terms,
-                                                                     strict=True):
-        kink = current if reference is None else current - reference
-        forms.append(_edge_energy(moment, scale * kink, material, edges, factor * penalty))
-    return sum_forms(forms)
+    if nonlinear:
+        kinks = [current if reference is None else current - reference
+                 for _, current, reference, *_rest in terms]
+    else:  # the change from the reference kink, linear in u
+        kinks = linearise([term[1] for term in terms], origin, u)
+    return sum_forms([
+        _edge_energy(moment, scale * kink, material, edges, factor * penalty)
+        for kink, (moment, _, _, scale, edges, factor) in zip(kinks, terms, strict=True)
+    ])
 
 
 def interior_kink_energy(
@@ -134,12 +136,14 @@ def symmetry_kink_energy(
                        symmetry=[(edges, plane_normal)])
 
 
-def linearise(expressions: Sequence, u: fem.Function) -> list:
-    """First-order parts of scalar ``expressions`` in the displacement ``u`` at ``u = 0``
-    (Gateaux), differentiated in one pass (their common subexpressions once)."""
-    direction = fem.Function(u.function_space)
-    stacked = ufl.as_vector(list(expressions))
-    derivative = expand_derivatives(ufl.derivative(stacked, u, direction))
-    derivative = ufl.replace(derivative, {u: ufl.zero(*u.ufl_shape), direction: u})
-    return [derivative[i] for i in range(len(expressions))]
+def linearise(expressions: Sequence, origin: fem.Function, u) -> list:
+    """First-order parts in ``u`` of scalar ``expressions`` of the displacement ``origin``,
+    at ``origin = 0`` (Gateaux derivatives towards ``u``, ``origin`` kept zero; one each: an
+    interior-edge kink and a boundary one cannot share a derivative).
 
+    The derivatives stay unexpanded: the form compiler expands them with the rest of the
+    form when it compiles it, and a form found in the JIT cache never pays for it (an
+    expansion here took a fifth of the linear Scordelis–Lo run). ``origin`` is a coefficient
+    of the form, always zero, so the kernels differentiate at the reference placement.
+    """
+    return [ufl.derivative(expression, origin, u) for expression in expressions]
