@@ -525,6 +525,18 @@ def write_document(rows: list[dict], bench: dict | None, commands: list[str], pa
 SPEED_TITLE = "## Side by side with NGSolve and Kratos (`scripts/bench.py --only speed`)"
 
 
+def _as_shipped(case: str, timed: dict) -> str:
+    """`` (as shipped)`` when ``timed`` ran the shipped scene's mesh."""
+    name = PROBLEMS[case].scene if case in PROBLEMS else case
+    path = ROOT / "scenes" / f"{name}.toml"
+    if not path.exists():
+        return ""
+    mesh = tomllib.loads(path.read_text()).get("mesh", {})
+    same = (mesh.get("elements"), mesh.get("degree")) == (timed.get("elements"),
+                                                          timed.get("degree"))
+    return " (as shipped)" if same else ""
+
+
 def speed_lines(speed: dict) -> list[str]:
     """The side-by-side section from bench.json's ``speed``: per case, fenics-kl's timed run
     and each peer's fastest run within the tolerance (or its most accurate run), the time
@@ -535,12 +547,16 @@ def speed_lines(speed: dict) -> list[str]:
              "--docs`, on the host: fenics-kl through `scripts/debian-run`, the peers in the "
              "environment of `scripts/peers/setup`), one invocation on one machine "
              f"({machine.get('cores')} cores; `uptime` before: "
-             f"{machine.get('uptime_before', '?')}). fenics-kl's *s* is the timed run's "
-             "`wall_time_s - jit_time_s` from its summary (forms loaded by a first run in a "
-             "fresh process; *process s* includes the imports, gmsh and the cached forms); "
-             "a peer's *s* is the wall time of its model build and solve without the Python "
-             "import, its fastest run within the tolerance (the meshes are tried coarse to "
-             "fine; its *process s* is the whole script: every mesh tried, and the imports). "
+             f"{machine.get('uptime_before', '?')}). Both sides are timed alike, as the "
+             "peer scripts time theirs: the fastest of 3 runs after one untimed warm-up run "
+             "in the same process, on the coarsest mesh tried (coarse to fine) within the "
+             "tolerance (fenics-kl: at the shipped degree, for the cases `scripts/bench.py` "
+             "`SPEED_MESHES` lists; the others as shipped; the cap: one run). fenics-kl's *s* "
+             "is that run's `wall_time_s - jit_time_s` from its summary (the forms loaded from "
+             "the cache a first process filled; *process s* includes the imports, gmsh, the "
+             "warm-up and the repeats); a peer's *s* is the wall time of its model build and "
+             "solve without the Python import (its *process s* is the whole script: every "
+             "mesh tried, and the imports). "
              "The ratio is fenics-kl's *s* over the peer's *s*. The roof runs to its first "
              "limit, the cap to its first bifurcation (its first run: one step on a coarse "
              "mesh, the same forms). The tolerance is "
@@ -564,7 +580,9 @@ def speed_lines(speed: dict) -> list[str]:
         if any(not r["fenics_kl_within"] for r in entry["ratios"].values()):
             ratios += " (fenics-kl not within the tolerance)"
         lines.append(
-            f"| {case} | fenics-kl | as shipped | {timed['dofs']} | {answer} | {reference} "
+            f"| {case} | fenics-kl | p = {timed.get('degree', '?')}, "
+            f"{timed.get('elements', '?')} elements{_as_shipped(case, timed)} "
+            f"| {timed['dofs']} | {answer} | {reference} "
             f"| {_percent(error)} | {timed['steps']} | {timed['newton_iterations']} "
             f"| {_seconds(timed['solve_s'])} | {_seconds(timed['process_s'])} "
             f"| {_seconds(first['process_s'])} ({_seconds(first['jit_time_s'])}) | {ratios} |")

@@ -366,14 +366,22 @@ CAP_TOLERANCE = 0.01
 CAP_SCENE, CAP_CHECK = "cap-3d-lambda8", "cap-harmonics-lambda8"
 #: the mesh of the cap's first, form-loading run (``[mesh] elements``; the scene has 21)
 CAP_FIRST_ELEMENTS = 6
+#: timed runs of a fast speed case after one untimed warm-up run, in one process: the
+#: fastest is its time, as the peer scripts time theirs (``--repeats 3`` after a warm-up)
+SPEED_REPEATS = 3
+#: cases whose mesh, as the peer scripts choose theirs, is the coarsest of these
+#: ``[mesh] elements`` within the peers' tolerance at the scene's degree (the last one is
+#: the shipped mesh); the other cases run on their shipped meshes
+SPEED_MESHES = {"scordelis-lo": (4, 6, 8)}
 #: keys every peer record has (scripts/peers/common.py)
 PEER_KEYS = ("peer", "version", "problem", "reference", "tolerance", "runs", "best")
 
 
-def speed_scene(case: str, first: bool = False):
+def speed_scene(case: str, first: bool = False, elements: int | None = None):
     """The scene of a speed case as shipped, output files off: the roof to its first limit
     (``PROBLEMS["hinged-roof"].changes``), the cap to its first bifurcation; the cap's first
-    (form-loading) run is one step on a coarse mesh (the same forms)."""
+    (form-loading) run is one step on a coarse mesh (the same forms). ``elements`` replaces
+    ``[mesh] elements``."""
     from accuracy_vs_cost import PROBLEMS, scene_variant
     from cap_3d_vs_harmonics import scene as cap_scene
 
@@ -386,7 +394,10 @@ def speed_scene(case: str, first: bool = False):
             scene.mesh["elements"] = CAP_FIRST_ELEMENTS
         return scene
     problem = PROBLEMS[case]
-    return scene_variant(problem.scene, problem.changes)
+    scene = scene_variant(problem.scene, problem.changes)
+    if elements is not None:
+        scene.mesh["elements"] = elements
+    return scene
 
 
 def speed_answer(case: str, summary: dict, scene) -> dict:
@@ -407,23 +418,34 @@ def speed_answer(case: str, summary: dict, scene) -> dict:
             "error": relative_error(value, ref)}
 
 
-def speed_child(case: str, first: bool) -> dict:
-    """One fenics-kl run of a speed case (inside the toolchain): its summary's times and
-    counts, and the answer."""
+def speed_child(case: str, first: bool, elements: int | None = None, repeats: int = 1) -> dict:
+    """A fenics-kl run of a speed case (inside the toolchain): its summary's times and
+    counts, and the answer. With ``repeats`` > 1, the fastest of that many runs after one
+    untimed warm-up run, in this process (every run's ``solve_s`` in ``solve_s_runs``)."""
     import gmsh  # noqa: F401  (imported by the run on first use: an import, excluded as for the peers)
 
     from fenics_kl.analyses import run_scene
 
-    scene = speed_scene(case, first)
-    with tempfile.TemporaryDirectory() as out:
-        cpu, start = time.process_time(), time.perf_counter()
-        summary = run_scene(scene, out)
-        run_s, cpu_s = time.perf_counter() - start, time.process_time() - cpu
-    return {"dofs": summary["dofs"], "steps": summary["steps"],
-            "newton_iterations": summary["newton_iterations"], "converged": summary["converged"],
-            "wall_time_s": summary["wall_time_s"], "jit_time_s": summary["jit_time_s"],
-            "solve_s": summary["wall_time_s"] - summary["jit_time_s"], "run_s": run_s,
-            "cpu_s": cpu_s, **speed_answer(case, summary, scene)}
+    def one_run() -> dict:
+        scene = speed_scene(case, first, elements)
+        with tempfile.TemporaryDirectory() as out:
+            cpu, start = time.process_time(), time.perf_counter()
+            summary = run_scene(scene, out)
+            run_s, cpu_s = time.perf_counter() - start, time.process_time() - cpu
+        return {"elements": scene.mesh["elements"], "degree": scene.mesh["degree"],
+                "dofs": summary["dofs"], "steps": summary["steps"],
+                "newton_iterations": summary["newton_iterations"],
+                "converged": summary["converged"], "wall_time_s": summary["wall_time_s"],
+                "jit_time_s": summary["jit_time_s"],
+                "solve_s": summary["wall_time_s"] - summary["jit_time_s"], "run_s": run_s,
+                "cpu_s": cpu_s, **speed_answer(case, summary, scene)}
+
+    if repeats <= 1:
+        return one_run()
+    one_run()  # warm-up, untimed
+    runs = [one_run() for _ in range(repeats)]
+    return {**min(runs, key=lambda r: r["solve_s"]), "repeats": repeats,
+            "solve_s_runs": [r["solve_s"] for r in runs]}
 
 
 def last_json_line(stdout: str, prefix: str = "") -> dict:
@@ -464,10 +486,13 @@ def timed_subprocess(command: list[str]) -> tuple[float, str]:
     return seconds, finished.stdout
 
 
-def fenics_run(case: str, first: bool = False) -> dict:
+def fenics_run(case: str, first: bool = False, elements: int | None = None,
+               repeats: int = 1) -> dict:
     """A speed case in a fresh process of the Debian toolchain, with its process wall time."""
     command = [str(ROOT / "scripts" / "debian-run"), "python3", "scripts/bench.py",
-               "--speed-child", case, *(["--first"] if first else [])]
+               "--speed-child", case, *(["--first"] if first else []),
+               *(["--elements", str(elements)] if elements is not None else []),
+               "--repeats", str(repeats)]
     process_s, stdout = timed_subprocess(command)
     return {**last_json_line(stdout, "BENCH "), "process_s": process_s}
 
@@ -522,9 +547,19 @@ def speed_case(case: str, python: str | None) -> dict:
     """fenics-kl's first and timed runs of ``case`` and its peers, with the ratios."""
     entry = {"measured_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
              "load_average_before": load_average()}
+    from peers.common import TOLERANCE
+
     first = fenics_run(case, first=True)
-    timed = fenics_run(case)
+    repeats = 1 if case == CAP_SCENE else SPEED_REPEATS  # the cap: one run of 30 s
+    tried = []
+    for elements in SPEED_MESHES.get(case, (None,)):
+        tried.append(fenics_run(case, elements=elements, repeats=repeats))
+        if tried[-1].get("error") is not None and tried[-1]["error"] <= TOLERANCE:
+            break
+    timed = tried[-1]
     entry["fenics_kl"] = {"first": first, "timed": timed}
+    if len(tried) > 1:
+        entry["fenics_kl"]["meshes_tried"] = tried
     if case == CAP_SCENE:
         check = fenics_run(CAP_CHECK)
         entry["check"] = check
@@ -591,9 +626,12 @@ def main() -> int:
     parser.add_argument("--speed-child", choices=(*SPEED_CASES, CAP_CHECK),
                         help=argparse.SUPPRESS)
     parser.add_argument("--first", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--elements", type=int, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--repeats", type=int, default=1, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.speed_child:  # one fenics-kl run of the speed group, inside the toolchain
-        print("BENCH " + json.dumps(speed_child(args.speed_child, args.first)))
+        print("BENCH " + json.dumps(speed_child(args.speed_child, args.first, args.elements,
+                                                args.repeats)))
         return 0
     if args.docs_only:
         from accuracy_vs_cost import replace_speed_section
