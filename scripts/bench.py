@@ -543,6 +543,17 @@ def load_average() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
+def coarse_to_fine(run: Callable[[int | None], dict], meshes, tolerance: float) -> list[dict]:
+    """``run(mesh)`` for the ``meshes`` in order until one's ``error`` is within
+    ``tolerance`` (the last mesh's run if none is): every run made, that one last."""
+    tried = []
+    for mesh in meshes:
+        tried.append(run(mesh))
+        if tried[-1].get("error") is not None and tried[-1]["error"] <= tolerance:
+            break
+    return tried
+
+
 def speed_case(case: str, python: str | None) -> dict:
     """fenics-kl's first and timed runs of ``case`` and its peers, with the ratios."""
     entry = {"measured_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -551,11 +562,8 @@ def speed_case(case: str, python: str | None) -> dict:
 
     first = fenics_run(case, first=True)
     repeats = 1 if case == CAP_SCENE else SPEED_REPEATS  # the cap: one run of 30 s
-    tried = []
-    for elements in SPEED_MESHES.get(case, (None,)):
-        tried.append(fenics_run(case, elements=elements, repeats=repeats))
-        if tried[-1].get("error") is not None and tried[-1]["error"] <= TOLERANCE:
-            break
+    tried = coarse_to_fine(lambda n: fenics_run(case, elements=n, repeats=repeats),
+                           SPEED_MESHES.get(case, (None,)), TOLERANCE)
     timed = tried[-1]
     entry["fenics_kl"] = {"first": first, "timed": timed}
     if len(tried) > 1:

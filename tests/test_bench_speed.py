@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 from accuracy_vs_cost import PROBLEMS, speed_lines  # noqa: E402
-from bench import peer_record, speed_ratios, speed_target  # noqa: E402
+from bench import coarse_to_fine, peer_record, speed_ratios, speed_target  # noqa: E402
 from peers.common import fastest_within, reference  # noqa: E402
 
 #: three runs of a peer: too coarse (fast), within (slow), within (faster than the last)
@@ -135,3 +135,29 @@ def test_the_document_table_shows_the_computed_ratio():
     text = "\n".join(speed_lines({"machine": {"cores": 2}, "cases": {"hinged-roof": entry}}))
     assert "kratos: 2 (4 by process)" in text
     assert "| hinged-roof | within the tolerance in <= 2 x kratos's time | yes |" in text
+
+
+def test_meshes_are_tried_coarse_to_fine_until_one_is_within_the_tolerance():
+    errors = {4: 2.5e-3, 6: 3.7e-4, 8: 7e-5}
+    tried = coarse_to_fine(lambda n: {"elements": n, "error": errors[n]}, (4, 6, 8), 1e-3)
+    assert [t["elements"] for t in tried] == [4, 6]
+    none_within = coarse_to_fine(lambda n: {"elements": n, "error": 1.0}, (4, 6), 1e-3)
+    assert [t["elements"] for t in none_within] == [4, 6]  # the finest is reported, outside
+    assert coarse_to_fine(lambda n: {"error": None}, (None,), 1e-3) == [{"error": None}]
+
+
+def test_the_document_names_the_mesh_and_whether_it_is_the_shipped_one():
+    import tomllib
+
+    shipped = tomllib.loads((ROOT / "scenes" / "scordelis-lo.toml").read_text())["mesh"]
+    for elements, mark in ((shipped["elements"], " (as shipped)"), (shipped["elements"] - 2, "")):
+        timed = {"solve_s": 0.05, "process_s": 1.0, "reference": 0.3006, "error": 3.7e-4,
+                 "value": 0.3005, "dofs": 741, "steps": 1, "newton_iterations": 1,
+                 "degree": shipped["degree"], "elements": elements}
+        entry = {"fenics_kl": {"first": {"process_s": 1.0, "jit_time_s": 0.05}, "timed": timed},
+                 "peers": {}, "ratios": {}, "load_average_before": [1.0] * 3,
+                 "load_average_after": [1.0] * 3,
+                 "target": {"target": "t", "met": False}}
+        text = "\n".join(speed_lines({"machine": {"cores": 2}, "cases": {"scordelis-lo": entry}}))
+        assert (f"| scordelis-lo | fenics-kl | p = {shipped['degree']}, {elements} elements{mark} |"
+                in text)
