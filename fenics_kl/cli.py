@@ -169,8 +169,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "describe":
             from fenics_kl.describe import describe
 
+            text = describe(scene)  # collective: every rank builds its part of the model
             if MPI.COMM_WORLD.rank == 0:
-                print(describe(scene))
+                print(text)
             return 0
         out = Path(args.resume or args.out or Path("results") / scene.name)
         resume = args.resume is not None

@@ -7,6 +7,7 @@ import json
 import math
 import re
 
+import pytest
 from conftest import fenics_kl, read_results
 
 P_CL = 2 * 70e9 / math.sqrt(3 * (1 - 0.3**2)) * (0.002 / 1.0) ** 2  # Zoelly, seed sec. 10.8
@@ -40,6 +41,16 @@ def test_describe_builds_nothing_it_does_not_need(tmp_path):
     assert "mass" not in plate and "SLEPc" not in plate and "182 dofs" in plate
     cap = fenics_kl("describe", str(SCENES / "cap-lambda5.toml")).stdout
     assert "consistent mass" in cap and "SLEPc" in cap
+
+
+@pytest.mark.mpi
+def test_describe_under_mpirun_ends_and_prints_once():
+    """The model build is collective: every rank builds (rank 0 alone hung in the mesh)."""
+    from conftest import SCENES
+
+    serial = fenics_kl("describe", str(SCENES / "clamped-plate.toml")).stdout
+    both = fenics_kl("describe", str(SCENES / "clamped-plate.toml"), ranks=2, timeout=300)
+    assert both.stdout == serial and both.stdout.count("scene ") == 1
 
 
 def _approx(value):
