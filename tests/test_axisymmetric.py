@@ -197,3 +197,19 @@ def test_one_large_newton_step_on_the_plate_converges_quadratically():
     e = e[e > 1e-20]  # above the round-off floor
     rates = np.log(e[2:]) / np.log(e[1:-1])
     assert len(rates) >= 3 and rates[-1] >= 1.8, rates
+
+
+def test_a_meridian_probe_sits_at_its_point_not_at_the_nearest_sample():
+    """A probe between the meridian's samples is placed at the closest point of the meridian:
+    the spherical cap's meridian parameter maps back to the asked point to 1e-9."""
+    from fenics_kl.geometry.meridians import from_scene
+
+    scene = cap_scene(0.3)
+    meridian = from_scene(scene.geometry)
+    xi_asked = 0.123456789  # between the samples (every 1/2000)
+    r, z = (float(c[0]) for c in meridian(np.array([xi_asked])))
+    data = tomllib.loads((SCENES / "clamped-plate.toml").read_text())
+    data["geometry"] = {"kind": "spherical_cap", "R": 1.0, "a": 0.3}
+    data["probes"] = {"ur_off": {"point": [r, z], "component": "ur"}}
+    model = build_model(parse_scene(data, "cap.toml"))
+    assert model.probes[0].point[0] == pytest.approx(xi_asked, abs=1e-9)

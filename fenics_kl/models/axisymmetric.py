@@ -208,22 +208,40 @@ def build_model(scene, comm: MPI.Comm = MPI.COMM_WORLD):
 
 
 def meridian_probe(scene, name: str, spec: dict, disc: MeridianDiscretisation):
-    """Probe at the reference meridian point ``[r, z]``: located by its meridian parameter."""
+    """Probe at the reference meridian point ``[r, z]``: located by its meridian parameter,
+    the nearest of 2,001 samples refined to the closest point of the meridian."""
+    from scipy.optimize import minimize_scalar
+
     from fenics_kl.geometry.meridians import from_scene
     from fenics_kl.models.probes import make_probe
     from fenics_kl.schema import SceneError
 
     where = f"{scene.path}: probes.{name}"  # point [r, z], component: checked with the scene
     meridian = from_scene(scene.geometry)
-    xi = np.linspace(0.0, 1.0, 20001)
+    target = np.asarray(spec["point"], dtype=float)
+
+    def distance(s):
+        r, z = meridian(np.atleast_1d(s))
+        return np.hypot(r - target[0], z - target[1])
+
+    xi = np.linspace(0.0, 1.0, 2001)
+    samples = distance(xi)
+    i = int(np.argmin(samples))
+    best = float(xi[i])
+    if samples[i] > 0.0:  # not a sample: the closest point between its neighbours
+        low, high = xi[max(i - 1, 0)], xi[min(i + 1, xi.size - 1)]
+        found = minimize_scalar(lambda s: float(distance(s)[0]), bounds=(low, high),
+                                method="bounded", options={"xatol": 1e-13})
+        if found.fun < samples[i]:
+            best = float(found.x)
     r, z = meridian(xi)
-    distance = np.hypot(r - spec["point"][0], z - spec["point"][1])
-    i = int(np.argmin(distance))
     length = float(np.sum(np.hypot(np.diff(r), np.diff(z))))
-    if distance[i] > 1e-3 * length:
+    if float(distance(best)[0]) > 1e-3 * length:
         raise SceneError(f"{where}.point: {spec['point']} is not on the meridian")
-    j = min(max(i, 1), xi.size - 2)
-    tangent = np.array([r[j + 1] - r[j - 1], z[j + 1] - z[j - 1]])
+    step = 1e-6
+    ends = np.array([max(best - step, 0.0), min(best + step, 1.0)])
+    r_ends, z_ends = meridian(ends)
+    tangent = np.array([r_ends[1] - r_ends[0], z_ends[1] - z_ends[0]])
     tangent /= np.linalg.norm(tangent)
     weights = {"ur": [1.0, 0.0], "uz": [0.0, 1.0], "un": [-tangent[1], tangent[0]]}
-    return make_probe(scene.path, name, spec, disc.mesh, [xi[i]], weights[spec["component"]])
+    return make_probe(scene.path, name, spec, disc.mesh, [best], weights[spec["component"]])
