@@ -409,8 +409,12 @@ LIMITS = {
     "surface_jit_cold_s": (
         "The C compiler (-O1, no debug information) on the generated tangent kernels of the "
         "nonlinear energy; the largest is the interior-edge kernel (the consistency term, "
-        "mean normal moment times kink, differentiated twice on both cells). Paid once per "
-        "(degree, effects) combination, then cached. {quadrature}"),
+        "mean normal moment times kink, differentiated twice on both cells): split per "
+        "integral type, that one function is most of the time, and gcc's register "
+        "allocation is most of its compilation. Compiling the parts concurrently needs a "
+        "second process: cffi changes the working directory and standard output of the "
+        "whole process while it compiles. Paid once per (degree, effects) combination, then "
+        "cached. {quadrature}"),
     "surface_newton_iteration_s": (
         "With MUMPS (LDL^T, the Newton default) the time grows as DOFs^{mumps_exponent:.2f} "
         "between the two largest meshes: the fill-in of the factorisation (assembly grows "
@@ -424,10 +428,12 @@ LIMITS = {
         "PETSc/dolfinx copies of the mesh data; with the iterative option the matrix alone "
         "takes about as much up to 10^5 DOFs."),
     "mpi2_speedup": (
-        "Two ranks on the machine's two cores. MUMPS's LDL^T gains most on the largest mesh, "
-        "where the factorisation dominates; on smaller meshes its analysis phase, the "
-        "interior-facet assembly with shared-facet ghosts and the communication weigh more. "
-        "The iterative option's block-Jacobi preconditioner weakens with the partition."),
+        "Two ranks on the machine's two cores, so anything else running takes a rank's core: "
+        "the 2-rank times move by about a quarter from run to run on this virtual machine "
+        "(each is the fastest of at least 3 iterations). The tangent assembly scales best; "
+        "the MUMPS LDL^T of 10^4 DOFs scales least, with the communication of shared-facet "
+        "ghosts. The iterative option's block-Jacobi preconditioner weakens with the "
+        "partition."),
 }
 
 

@@ -65,7 +65,7 @@ def kink_energy(
     The cell quantities are built once for all terms and, for Koiter's linear model
     (``nonlinear`` False), the kinks are linearised together: the form is the sum of
     :func:`interior_kink_energy`, :func:`clamped_kink_energy` and
-    :func:`symmetry_kink_energy`, built in a third of their time.
+    :func:`symmetry_kink_energy`, with the shared parts built once.
 
     Interior edges: ``{M} (c - c_0) + alpha D / (2 h) (c - c_0)^2`` with ``c_0`` the
     reference kink. Clamped edges: the kink against the reference normal, which is zero in
@@ -142,8 +142,9 @@ def linearise(expressions: Sequence, origin: fem.Function, u) -> list:
     interior-edge kink and a boundary one cannot share a derivative).
 
     The derivatives stay unexpanded: the form compiler expands them with the rest of the
-    form when it compiles it, and a form found in the JIT cache never pays for it (an
-    expansion here took a fifth of the linear Scordelis–Lo run). ``origin`` is a coefficient
-    of the form, always zero, so the kernels differentiate at the reference placement.
+    form when it compiles it, and a form found in the JIT cache never pays for it (expanded
+    here, at every build, it was the largest part of building a linear model). ``origin`` is
+    a coefficient of the form, always zero, so the kernels differentiate at the reference
+    placement.
     """
     return [ufl.derivative(expression, origin, u) for expression in expressions]
