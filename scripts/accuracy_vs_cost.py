@@ -20,8 +20,8 @@ published reference, DOFs, and the wall time split into
   compilation of the same forms in an empty FFCx cache (a fresh process, smallest mesh);
 * ``assembly_s``: residual, tangent, load-derivative and energy assembly;
 * ``linear_s``: the linear solves of Newton and of the path predictor (PETSc's ``PCSetUp``,
-  the factorisations, and ``KSPSolve`` events; those inside inertia and eigen-solves
-  excluded);
+  the factorisations, and ``PCApply``, the solves with the factors, events; those inside
+  inertia and eigen-solves excluded; every problem here uses the direct solver);
 * ``inertia_s``: the LDL^T factorisations that count negative eigenvalues;
 * ``eigen_s``: the SLEPc eigen-solves (frequencies, critical modes);
 * ``output_s``: the result files written at every converged state (path.csv, flushed and
@@ -219,11 +219,13 @@ class Split:
 
 
 def _linear_solver_time() -> float:
-    """Accumulated time of PETSc's PCSetUp (factorisations) and KSPSolve events, which do not
-    overlap (logging is on, see :func:`main`)."""
+    """Accumulated time of PETSc's PCSetUp (factorisations) and PCApply (the solves with the
+    factors, or the preconditioner's application in a Krylov iteration) events (logging is
+    on, see :func:`main`). They do not overlap; KSPSolve does, with the PCSetUp a solve runs
+    first when its operator changed (SNES), so it is not counted."""
     from petsc4py import PETSc
 
-    return sum(PETSc.Log.Event(name).getPerfInfo()["time"] for name in ("PCSetUp", "KSPSolve"))
+    return sum(PETSc.Log.Event(name).getPerfInfo()["time"] for name in ("PCSetUp", "PCApply"))
 
 
 # -- runs ---------------------------------------------------------------------------------------

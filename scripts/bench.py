@@ -684,6 +684,9 @@ def surface_budget(max_dofs: int) -> dict:
     of the clamped plate, per DOF count and solver."""
     bench = {}
     sizes = surface_sizes(max_dofs)
+    # an untimed first run fills the FFCx cache: a compilation inside a measured process
+    # would inflate its peak memory (and make the smallest mesh's baseline meaningless)
+    surface_run(1, sizes[0], "mumps")
     runs = {(ranks, n, solver): surface_run(ranks, n, solver)
             for ranks in (1, 2) for n in sizes for solver in ("mumps", "iterative")}
 
