@@ -19,9 +19,9 @@ published reference, DOFs, and the wall time split into
   compilation, or the FFCx disk cache) or ``cached``; ``jit_cold_s`` (``--cold``) is a cold
   compilation of the same forms in an empty FFCx cache (a fresh process, smallest mesh);
 * ``assembly_s``: residual, tangent, load-derivative and energy assembly;
-* ``linear_s``: the linear solves of Newton and of the path predictor (PETSc's ``PCSetUp``,
-  the factorisations, and ``PCApply``, the solves with the factors, events; those inside
-  inertia and eigen-solves excluded; every problem here uses the direct solver);
+* ``linear_s``: the linear solves of Newton and of the path predictor (PETSc's factorisation
+  and ``MatSolve`` events; those inside inertia and eigen-solves excluded; every problem here
+  uses the direct solver);
 * ``inertia_s``: the LDL^T factorisations that count negative eigenvalues;
 * ``eigen_s``: the SLEPc eigen-solves (frequencies, critical modes);
 * ``output_s``: the result files written at every converged state (path.csv, flushed and
@@ -219,13 +219,19 @@ class Split:
 
 
 def _linear_solver_time() -> float:
-    """Accumulated time of PETSc's PCSetUp (factorisations) and PCApply (the solves with the
-    factors, or the preconditioner's application in a Krylov iteration) events (logging is
-    on, see :func:`main`). They do not overlap; KSPSolve does, with the PCSetUp a solve runs
-    first when its operator changed (SNES), so it is not counted."""
+    """Accumulated time of PETSc's factorisation and triangular-solve events (logging is on,
+    see :func:`main`). These are the innermost linear-algebra events and never nest: KSPSolve,
+    PCSetUp and PCApply do, around the inner solves of the bordered arclength system and
+    around the factorisation an SNES solve runs first."""
     from petsc4py import PETSc
 
-    return sum(PETSc.Log.Event(name).getPerfInfo()["time"] for name in ("PCSetUp", "PCApply"))
+    return sum(PETSc.Log.Event(name).getPerfInfo()["time"] for name in LINEAR_EVENTS)
+
+
+#: PETSc events of the factorisations (symbolic, with MUMPS's analysis, and numeric) and of
+#: the solves with the factors
+LINEAR_EVENTS = ("MatLUFactorSym", "MatLUFactorNum", "MatCholFctrSym", "MatCholFctrNum",
+                 "MatSolve")
 
 
 # -- runs ---------------------------------------------------------------------------------------
