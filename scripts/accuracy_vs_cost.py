@@ -218,6 +218,12 @@ class Split:
             self.seconds["model"] -= self.seconds["meshing"]  # meshing is part of the build
 
 
+#: PETSc events of the factorisations (symbolic, with MUMPS's analysis, and numeric) and of
+#: the solves with the factors
+LINEAR_EVENTS = ("MatLUFactorSym", "MatLUFactorNum", "MatCholFctrSym", "MatCholFctrNum",
+                 "MatSolve")
+
+
 def _linear_solver_time() -> float:
     """Accumulated time of PETSc's factorisation and triangular-solve events (logging is on,
     see :func:`main`). These are the innermost linear-algebra events and never nest: KSPSolve,
@@ -226,12 +232,6 @@ def _linear_solver_time() -> float:
     from petsc4py import PETSc
 
     return sum(PETSc.Log.Event(name).getPerfInfo()["time"] for name in LINEAR_EVENTS)
-
-
-#: PETSc events of the factorisations (symbolic, with MUMPS's analysis, and numeric) and of
-#: the solves with the factors
-LINEAR_EVENTS = ("MatLUFactorSym", "MatLUFactorNum", "MatCholFctrSym", "MatCholFctrNum",
-                 "MatSolve")
 
 
 # -- runs ---------------------------------------------------------------------------------------

@@ -394,10 +394,8 @@ def speed_scene(case: str, first: bool = False, elements: int | None = None):
             scene.mesh["elements"] = CAP_FIRST_ELEMENTS
         return scene
     problem = PROBLEMS[case]
-    scene = scene_variant(problem.scene, problem.changes)
-    if elements is not None:
-        scene.mesh["elements"] = elements
-    return scene
+    mesh = {} if elements is None else {"elements": elements}
+    return scene_variant(problem.scene, problem.changes, **mesh)
 
 
 def speed_answer(case: str, summary: dict, scene) -> dict:
@@ -556,10 +554,10 @@ def coarse_to_fine(run: Callable[[int | None], dict], meshes, tolerance: float) 
 
 def speed_case(case: str, python: str | None) -> dict:
     """fenics-kl's first and timed runs of ``case`` and its peers, with the ratios."""
-    entry = {"measured_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-             "load_average_before": load_average()}
     from peers.common import TOLERANCE
 
+    entry = {"measured_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+             "load_average_before": load_average()}
     first = fenics_run(case, first=True)
     repeats = 1 if case == CAP_SCENE else SPEED_REPEATS  # the cap: one run of 30 s
     tried = coarse_to_fine(lambda n: fenics_run(case, elements=n, repeats=repeats),

@@ -225,7 +225,8 @@ def meridian_probe(scene, name: str, spec: dict, disc: MeridianDiscretisation):
         return np.hypot(r - target[0], z - target[1])
 
     xi = np.linspace(0.0, 1.0, 2001)
-    samples = distance(xi)
+    r, z = meridian(xi)
+    samples = np.hypot(r - target[0], z - target[1])
     i = int(np.argmin(samples))
     best = float(xi[i])
     if samples[i] > 0.0:  # not a sample: the closest point between its neighbours
@@ -234,7 +235,6 @@ def meridian_probe(scene, name: str, spec: dict, disc: MeridianDiscretisation):
                                 method="bounded", options={"xatol": 1e-13})
         if found.fun < samples[i]:
             best = float(found.x)
-    r, z = meridian(xi)
     length = float(np.sum(np.hypot(np.diff(r), np.diff(z))))
     if float(distance(best)[0]) > 1e-3 * length:
         raise SceneError(f"{where}.point: {spec['point']} is not on the meridian")
