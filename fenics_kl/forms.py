@@ -6,11 +6,20 @@ from collections.abc import Sequence
 
 import ufl
 
-#: C compiler options of the JIT: -O1 keeps the compiler's time on the large tangent kernels
-#: bounded while assembly stays fast (-O2 compiles the surface tangent 2.6 times longer for a
-#: 5 % faster assembly); -g0 because Python's default flags ask for debug information, whose
-#: variable tracking took 60 % of the tangent's compilation (``scripts/bench.py``).
-JIT_OPTIONS = {"cffi_extra_compile_args": ["-O1", "-g0"], "cffi_libraries": ["m"]}
+#: C compiler options of the JIT. A tangent kernel is one function of tens of thousands of
+#: statements (the interior-edge term's second derivative), and at -O1 gcc spent most of
+#: its time in register allocation and the RTL combiner on it. ``ira-simple-lra-insn-threshold``
+#: (in thousands of instructions) hands functions larger than that to gcc's simple local
+#: register allocator, and ``-fdisable-rtl-combine`` skips the combiner; the kernels
+#: assemble as fast (bit-identical matrices) and the clamped plate's residual and tangent
+#: compile 2.8 times faster (``scripts/bench.py``, ``surface_jit_cold_s``). -O2 compiles them
+#: 5 times longer (gcc's alias walk) for a 12 % faster tangent. -g0 because Python's default
+#: flags ask for debug information, whose variable tracking took 60 % of the compilation.
+JIT_OPTIONS = {
+    "cffi_extra_compile_args": ["-O1", "-g0", "-fdisable-rtl-combine",
+                                "--param=ira-simple-lra-insn-threshold=10"],
+    "cffi_libraries": ["m"],
+}
 
 
 def sum_forms(forms: Sequence[ufl.Form]) -> ufl.Form:
