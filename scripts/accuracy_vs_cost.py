@@ -415,14 +415,14 @@ LIMITS = {
         "is left is per-step Python and PETSc/SLEPc set-up (a new KSP and EPS per step); "
         "fewer steps cost less (`cap5_path_by_max_step`)."),
     "surface_jit_cold_s": (
-        "The C compiler (-O1, no debug information) on the generated tangent kernels of the "
-        "nonlinear energy; the largest is the interior-edge kernel (the consistency term, "
-        "mean normal moment times kink, differentiated twice on both cells): split per "
-        "integral type, that one function is most of the time, and gcc's register "
-        "allocation is most of its compilation. Compiling the parts concurrently needs a "
-        "second process: cffi changes the working directory and standard output of the "
-        "whole process while it compiles. Paid once per (degree, effects) combination, then "
-        "cached. {quadrature}"),
+        "Two parts: FFCx generating the C code of the nonlinear residual and tangent "
+        "(UFL's expansion of the second derivative, FFCx's factorisation over the test and "
+        "trial functions), and gcc compiling it. The largest kernel is the interior-edge "
+        "tangent (the consistency term, mean normal moment times kink, differentiated twice "
+        "on both cells), one function of tens of thousands of statements; gcc's register "
+        "allocation on it was most of the compilation until the JIT options handed such "
+        "functions to gcc's simple local allocator (`fenics_kl/forms.py`). Paid once per "
+        "(degree, effects) combination, then cached. {quadrature}"),
     "surface_newton_iteration_s": (
         "With MUMPS (LDL^T, the Newton default) the time grows as DOFs^{mumps_exponent:.2f} "
         "between the two largest meshes: the fill-in of the factorisation (assembly grows "

@@ -685,8 +685,10 @@ def surface_budget(max_dofs: int) -> dict:
     # an untimed first run fills the FFCx cache: a compilation inside a measured process
     # would inflate its peak memory (and make the smallest mesh's baseline meaningless)
     surface_run(1, sizes[0], "mumps")
+    # each mesh's 1- and 2-rank runs back to back, so that a speed-up is a ratio of times
+    # from one window of this shared machine's load
     runs = {(ranks, n, solver): surface_run(ranks, n, solver)
-            for ranks in (1, 2) for n in sizes for solver in ("mumps", "iterative")}
+            for n in sizes for solver in ("mumps", "iterative") for ranks in (1, 2)}
 
     def label(ranks, n, solver):
         return f"{ranks} rank(s), {solver}, {runs[(ranks, n, solver)]['dofs']} dofs"
