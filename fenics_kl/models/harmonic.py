@@ -183,7 +183,7 @@ class HarmonicOperator:
     def __init__(self, model, penalty: float, ends: dict[int, str], pressure: float | None = None,
                  quadrature_degree: int | None = None):
         from fenics_kl.compat import with_quadrature_degree
-        from fenics_kl.forms import JIT_OPTIONS
+        from fenics_kl.forms import JIT_OPTIONS, sum_forms
 
         disc, material = model.disc, model.material
         self.model, self.disc = model, disc
@@ -201,11 +201,10 @@ class HarmonicOperator:
         self.harmonic = hd
         w = fem.Function(self.W, name="harmonic")  # stays zero: the expansion point
         pen = constant(penalty)
-        energy = elastic.strain_energy(hd, w, material)
-        energy += kink.interior_kink_energy(hd, w, material, pen)
-        for tag, condition in ends.items():
-            if condition == "clamped" and not self._on_axis(tag):
-                energy += kink.clamped_kink_energy(hd, w, material, hd.edge(tag), pen)
+        clamped = [hd.edge(tag) for tag, condition in ends.items()
+                   if condition == "clamped" and not self._on_axis(tag)]
+        energy = sum_forms([elastic.strain_energy(hd, w, material),
+                            kink.kink_energy(hd, w, material, pen, clamped=clamped)])
         if pressure is not None:
             energy += (0.5 * constant(pressure) * model.load * hd.pressure_second_variation(w)
                        * hd.dx)
