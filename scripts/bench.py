@@ -49,7 +49,9 @@ Keys of bench.json (all measured by this script):
   (``scripts/cap_3d_vs_harmonics.py``). The peers (``scripts/peers/*.py``, in the virtual
   environment of ``scripts/peers/setup``) print one JSON record each
   (``scripts/peers/common.py``); ``ratios`` are fenics-kl's ``solve_s`` (and ``process_s``)
-  over the peer's time of its fastest run within the tolerance (0.1 %). ``load_average``:
+  over the peer's time of its fastest run within the tolerance (0.1 %). A case with peers
+  runs :data:`SPEED_ROUNDS` rounds of its timed run and its peers, one after the other, and
+  each code's fastest round counts (``solve_s_rounds``, ``best_s_rounds``). ``load_average``:
   ``os.getloadavg()`` before and after. ``--docs`` rewrites the side-by-side section of
   ``docs/performance.md`` from the result, ``--docs-only`` from an existing DIR/bench.json.
 """
@@ -369,6 +371,10 @@ CAP_FIRST_ELEMENTS = 6
 #: timed runs of a fast speed case after one untimed warm-up run, in one process: the
 #: fastest is its time, as the peer scripts time theirs (``--repeats 3`` after a warm-up)
 SPEED_REPEATS = 3
+#: rounds of a case with peers: the timed fenics-kl run and the peers, one after the other,
+#: this many times; each code's time is its fastest round (a round that shared the machine
+#: with something else does not decide the ratio, and neither code gets more tries)
+SPEED_ROUNDS = 2
 #: cases whose mesh, as the peer scripts choose theirs, is the coarsest of these
 #: ``[mesh] elements`` within the peers' tolerance at the scene's degree (the last one is
 #: the shipped mesh); the other cases run on their shipped meshes
@@ -552,6 +558,16 @@ def coarse_to_fine(run: Callable[[int | None], dict], meshes, tolerance: float) 
     return tried
 
 
+def fastest_round(records: list[dict], key: str) -> dict:
+    """The record of the fastest round: least ``solve_s`` (a fenics-kl run, ``key``
+    "solve_s") or least ``best["seconds"]`` (a peer record, ``key`` "best"; a round without
+    a run within the tolerance only when no round has one)."""
+    if key == "best":
+        return min(records, key=lambda r: (r["best"] is None,
+                                           r["best"]["seconds"] if r["best"] else 0.0))
+    return min(records, key=lambda r: r[key])
+
+
 def speed_case(case: str, python: str | None) -> dict:
     """fenics-kl's first and timed runs of ``case`` and its peers, with the ratios."""
     from peers.common import TOLERANCE
@@ -562,20 +578,30 @@ def speed_case(case: str, python: str | None) -> dict:
     repeats = 1 if case == CAP_SCENE else SPEED_REPEATS  # the cap: one run of 30 s
     tried = coarse_to_fine(lambda n: fenics_run(case, elements=n, repeats=repeats),
                            SPEED_MESHES.get(case, (None,)), TOLERANCE)
-    timed = tried[-1]
+    scripts = [script for script in SPEED_CASES[case]
+               if python and (ROOT / "scripts" / "peers" / script).exists()]
+    rounds = [{"fenics_kl": tried[-1], "peers": [peer_run(python, s) for s in scripts]}]
+    for _ in range(1, SPEED_ROUNDS if scripts else 1):  # the chosen mesh again, then the peers
+        rounds.append({"fenics_kl": fenics_run(case, elements=tried[-1]["elements"],
+                                               repeats=repeats),
+                       "peers": [peer_run(python, s) for s in scripts]})
+    timed = fastest_round([r["fenics_kl"] for r in rounds], "solve_s")
     entry["fenics_kl"] = {"first": first, "timed": timed}
     if len(tried) > 1:
         entry["fenics_kl"]["meshes_tried"] = tried
+    if len(rounds) > 1:
+        entry["fenics_kl"]["solve_s_rounds"] = [r["fenics_kl"]["solve_s"] for r in rounds]
     if case == CAP_SCENE:
         check = fenics_run(CAP_CHECK)
         entry["check"] = check
         if timed["value"] is not None and check["value"] is not None:
             entry["error"] = abs(timed["value"] / check["value"] - 1.0)
     peers = {}
-    for script in SPEED_CASES[case]:
-        if python and (ROOT / "scripts" / "peers" / script).exists():
-            record = peer_run(python, script)
-            peers[record["peer"]] = record
+    for i in range(len(scripts)):
+        records = [r["peers"][i] for r in rounds]
+        record = fastest_round(records, "best")
+        record["best_s_rounds"] = [x["best"]["seconds"] if x["best"] else None for x in records]
+        peers[record["peer"]] = record
     entry["peers"] = peers
     entry["ratios"] = speed_ratios(timed, peers) if peers else {}
     entry["target"] = speed_target(case, entry)
