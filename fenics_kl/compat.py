@@ -97,10 +97,13 @@ def with_quadrature_degree(form: ufl.Form, degree: int) -> ufl.Form:
     ``form_compiler_options["quadrature_degree"]``; without it UFL's estimate inflates to
     about 14 for the shell energies (sqrt, atan2), 53 points per triangle.
     """
+    integrals = form.integrals()
+    if all("quadrature_degree" in integral.metadata() for integral in integrals):
+        return form  # a new Form would only walk every integrand again (UFL's constants)
     return ufl.Form([
         integral if "quadrature_degree" in integral.metadata()
         else integral.reconstruct(metadata={**integral.metadata(), "quadrature_degree": degree})
-        for integral in form.integrals()
+        for integral in integrals
     ])
 
 

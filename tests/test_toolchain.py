@@ -84,3 +84,37 @@ def test_the_toolchain_versions():
     assert PETSc.Sys.getVersion()[:2] == upstream(names["python3-petsc4py"])[:2]
     assert SLEPc.Sys.getVersion()[:2] == upstream(names["python3-slepc4py"])[:2]
     assert compat.NEW_API is (suite == "sid")
+
+
+def test_a_serial_mumps_factorisation_orders_with_amf_and_solves_exactly():
+    """``newton.lu_mumps`` on one rank: MUMPS reports the ordering it used (INFOG(7)) as
+    :data:`~fenics_kl.solvers.newton.SERIAL_ORDERING`, and the LDL^T solves the 5-point
+    Laplacian of a 150 x 150 grid (where MUMPS on its own picks PORD) for a known solution
+    to round-off."""
+    import numpy as np
+    from petsc4py import PETSc
+
+    from fenics_kl.solvers import newton
+
+    m = 150
+    A = PETSc.Mat().createAIJ([m * m, m * m], nnz=5, comm=PETSc.COMM_SELF)
+    for i in range(m):
+        for j in range(m):
+            row = i * m + j
+            A.setValue(row, row, 4.0)
+            for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                if 0 <= i + di < m and 0 <= j + dj < m:
+                    A.setValue(row, (i + di) * m + j + dj, -1.0)
+    A.assemble()
+    exact = A.createVecRight()
+    exact.array[:] = np.sin(np.arange(m * m))
+    b = A.createVecLeft()
+    A.mult(exact, b)
+    ksp = PETSc.KSP().create(PETSc.COMM_SELF)
+    newton.lu_mumps(ksp, newton.SYMMETRIC_DIRECT)
+    ksp.setOperators(A)
+    x = A.createVecRight()
+    ksp.solve(b, x)
+    assert ksp.getPC().getFactorMatrix().getMumpsInfog(7) == newton.SERIAL_ORDERING
+    x.axpy(-1.0, exact)
+    assert x.norm() <= 1e-10 * exact.norm()  # cond(A) ~ 1e4: round-off is ~1e-12

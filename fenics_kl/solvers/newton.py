@@ -50,13 +50,25 @@ class NonFiniteResidualError(RuntimeError):
     """A residual evaluation produced NaN or Inf."""
 
 
+#: MUMPS's fill-reducing ordering (ICNTL(7)) in a run on one rank: approximate minimum fill
+#: (2). On the clamped plate's tangent (P2, 10^4 to 10^5 DOFs) it leaves 5-7 % fewer factor
+#: entries than MUMPS's automatic choice (PORD: this MUMPS has neither METIS nor SCOTCH) and
+#: factorises 5-14 % faster, LU and LDL^T; on two ranks PORD leaves fewer and is faster
+SERIAL_ORDERING = 2
+
+
 def lu_mumps(ksp: PETSc.KSP, factorisation: str = PETSc.PC.Type.LU) -> None:
     """Direct solve: ``preonly`` + a MUMPS factorisation, LU by default (``CHOLESKY`` for
-    LDL^T of symmetric matrices); options may override it afterwards."""
+    LDL^T of symmetric matrices); options may override it afterwards. A run on one rank
+    orders with :data:`SERIAL_ORDERING` unless ``-mat_mumps_icntl_7`` says otherwise (MUMPS
+    reads its options without the KSP's prefix, when it analyses the matrix)."""
     ksp.setType(PETSc.KSP.Type.PREONLY)
     pc = ksp.getPC()
     pc.setType(factorisation)
     pc.setFactorSolverType("mumps")
+    options = PETSc.Options()
+    if PETSc.COMM_WORLD.getSize() == 1 and not options.hasName("mat_mumps_icntl_7"):
+        options.setValue("mat_mumps_icntl_7", SERIAL_ORDERING)
 
 
 #: ``linear = "iterative"``: GMRES with block Jacobi and an incomplete Cholesky ICC(2) of
