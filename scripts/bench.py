@@ -23,7 +23,9 @@ Keys of bench.json (all measured by this script):
   linear = "iterative"``, ``fenics_kl.solvers.newton.ITERATIVE``), each in a fresh process
   under 1 and 2 ranks; memory per DOF is the growth of the peak resident memory (all ranks)
   from the smallest mesh, per added DOF.
-* ``mpi2_speedup``: time per Newton iteration on 1 rank / on 2 ranks, per solver and DOF count.
+* ``mpi2_speedup``: time per Newton iteration on 1 rank / on 2 ranks, per solver and DOF count
+  (a mesh's 1- and 2-rank runs back to back; with MUMPS, each configuration's fastest of
+  :data:`SURFACE_ROUNDS` such rounds).
 * ``effects_off_saving``: what leaving a term out saves, per effect, on the same mesh: the
   residual + tangent assembly (the per-iteration cost the terms change) of a surface scene
   (clamped square plate, P2) and a meridian scene (the lambda = 5 cap, 240 cubic elements)
@@ -238,24 +240,33 @@ def surface_run(ranks: int, elements: int, solver: str, coupling: bool = False) 
     return json.loads(line[len("BENCH "):])
 
 
+#: cold compilations in ``cold_jit``, each in a fresh process and an empty cache: the fastest
+#: counts (one of them took 28 s in a window where the quiet machine's took 10-12 s)
+JIT_ROUNDS = 2
+
+
 def cold_jit() -> dict:
     """Seconds of the first compilation, in an empty FFCx cache, of the residual + tangent
     (``surface_jit_cold_s``) and then of the load derivative and the energy (compiled on
-    demand: continuation and energy evaluation)."""
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, XDG_CACHE_HOME=cache)
-        code = ("import json, time\n"
-                "from scripts.bench import plate_scene\n"
-                "from fenics_kl.models.build import build_model\n"
-                "from fenics_kl.models.problem import ShellProblem\n"
-                "p = ShellProblem(build_model(plate_scene(4)))\n"
-                "t = time.perf_counter(); p._load_residual; p._energy\n"
-                "print(json.dumps([p.jit_time, time.perf_counter() - t]))\n")
-        finished = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
-                                  capture_output=True, text=True, check=True)
-        residual_tangent, others = json.loads(finished.stdout.strip().splitlines()[-1])
-        return {"surface_jit_cold_s": residual_tangent,
-                "surface_jit_cold_load_and_energy_s": others}
+    demand: continuation and energy evaluation); the fastest of :data:`JIT_ROUNDS`."""
+    code = ("import json, time\n"
+            "from scripts.bench import plate_scene\n"
+            "from fenics_kl.models.build import build_model\n"
+            "from fenics_kl.models.problem import ShellProblem\n"
+            "p = ShellProblem(build_model(plate_scene(4)))\n"
+            "t = time.perf_counter(); p._load_residual; p._energy\n"
+            "print(json.dumps([p.jit_time, time.perf_counter() - t]))\n")
+    rounds = []
+    for _ in range(JIT_ROUNDS):
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, XDG_CACHE_HOME=cache)
+            finished = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
+                                      capture_output=True, text=True, check=True)
+            rounds.append(json.loads(finished.stdout.strip().splitlines()[-1]))
+    residual_tangent, others = min(rounds)
+    return {"surface_jit_cold_s": residual_tangent,
+            "surface_jit_cold_load_and_energy_s": others,
+            "surface_jit_cold_rounds_s": [r[0] for r in rounds]}
 
 
 #: effect -> its value in the toggled variant (the default is the other one)
@@ -703,6 +714,11 @@ def main() -> int:
     return code
 
 
+#: rounds of each mesh's 1- and 2-rank MUMPS runs in ``surface_budget``: the 2-rank time of
+#: a process on this shared 2-core machine moves by about a quarter from one to the next
+SURFACE_ROUNDS = 2
+
+
 def surface_budget(max_dofs: int) -> dict:
     """Newton iteration time, memory per DOF, iterative convergence and the 2-rank speed-up
     of the clamped plate, per DOF count and solver."""
@@ -712,9 +728,17 @@ def surface_budget(max_dofs: int) -> dict:
     # would inflate its peak memory (and make the smallest mesh's baseline meaningless)
     surface_run(1, sizes[0], "mumps")
     # each mesh's 1- and 2-rank runs back to back, so that a speed-up is a ratio of times
-    # from one window of this shared machine's load
-    runs = {(ranks, n, solver): surface_run(ranks, n, solver)
-            for n in sizes for solver in ("mumps", "iterative") for ranks in (1, 2)}
+    # from one window of this shared machine's load; MUMPS's pairs SURFACE_ROUNDS times,
+    # each configuration's fastest round kept (the slow iterative runs once)
+    runs = {}
+    for n in sizes:
+        for solver in ("mumps", "iterative"):
+            for _ in range(SURFACE_ROUNDS if solver == "mumps" else 1):
+                for ranks in (1, 2):
+                    run = surface_run(ranks, n, solver)
+                    best = runs.get((ranks, n, solver))
+                    if best is None or run["seconds"] < best["seconds"]:
+                        runs[(ranks, n, solver)] = run
 
     def label(ranks, n, solver):
         return f"{ranks} rank(s), {solver}, {runs[(ranks, n, solver)]['dofs']} dofs"
