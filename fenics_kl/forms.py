@@ -10,14 +10,16 @@ import ufl
 #: statements (the interior-edge term's second derivative), and at -O1 gcc spent most of
 #: its time in register allocation and the RTL combiner on it. ``ira-simple-lra-insn-threshold``
 #: (in thousands of instructions) hands functions larger than that to gcc's simple local
-#: register allocator, and ``-fdisable-rtl-combine`` skips the combiner; the kernels
-#: assemble as fast (bit-identical matrices) and the clamped plate's residual and tangent
-#: compile 2.8 times faster (``scripts/bench.py``, ``surface_jit_cold_s``). -O2 compiles them
-#: 5 times longer (gcc's alias walk) for a 12 % faster tangent. -g0 because Python's default
-#: flags ask for debug information, whose variable tracking took 60 % of the compilation.
+#: register allocator, and ``max-combine-insns=2`` lets the combiner try pairs only (turning
+#: it off, ``-fdisable-rtl-combine``, saves a little more but prints a note at every
+#: compilation). The kernels assemble as fast (bit-identical matrices) and the clamped
+#: plate's residual and tangent compile 2.5 times faster (``scripts/bench.py``,
+#: ``surface_jit_cold_s``). -O2 compiles them 5 times longer (gcc's alias walk) for a 12 %
+#: faster tangent. -g0 because Python's default flags ask for debug information, whose
+#: variable tracking took 60 % of the compilation.
 JIT_OPTIONS = {
-    "cffi_extra_compile_args": ["-O1", "-g0", "-fdisable-rtl-combine",
-                                "--param=ira-simple-lra-insn-threshold=10"],
+    "cffi_extra_compile_args": ["-O1", "-g0", "--param=ira-simple-lra-insn-threshold=10",
+                                "--param=max-combine-insns=2"],
     "cffi_libraries": ["m"],
 }
 
