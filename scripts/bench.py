@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import resource
 import subprocess
@@ -569,14 +570,20 @@ def coarse_to_fine(run: Callable[[int | None], dict], meshes, tolerance: float) 
     return tried
 
 
-def fastest_round(records: list[dict], key: str) -> dict:
-    """The record of the fastest round: least ``solve_s`` (a fenics-kl run, ``key``
-    "solve_s") or least ``best["seconds"]`` (a peer record, ``key`` "best"; a round without
-    a run within the tolerance only when no round has one)."""
-    if key == "best":
-        return min(records, key=lambda r: (r["best"] is None,
-                                           r["best"]["seconds"] if r["best"] else 0.0))
-    return min(records, key=lambda r: r[key])
+def solve_seconds(run: dict) -> float:
+    """A fenics-kl speed run's time (``solve_s``)."""
+    return run["solve_s"]
+
+
+def peer_seconds(record: dict) -> float:
+    """A peer record's time: its fastest run within the tolerance (infinite without one)."""
+    return record["best"]["seconds"] if record["best"] else math.inf
+
+
+def fastest_round(records: list[dict], seconds: Callable[[dict], float]) -> dict:
+    """The record of the fastest round by ``seconds`` (:func:`solve_seconds` or
+    :func:`peer_seconds`); the first of equally fast ones."""
+    return min(records, key=seconds)
 
 
 def speed_case(case: str, python: str | None) -> dict:
@@ -596,7 +603,7 @@ def speed_case(case: str, python: str | None) -> dict:
         rounds.append({"fenics_kl": fenics_run(case, elements=tried[-1]["elements"],
                                                repeats=repeats),
                        "peers": [peer_run(python, s) for s in scripts]})
-    timed = fastest_round([r["fenics_kl"] for r in rounds], "solve_s")
+    timed = fastest_round([r["fenics_kl"] for r in rounds], solve_seconds)
     entry["fenics_kl"] = {"first": first, "timed": timed}
     if len(tried) > 1:
         entry["fenics_kl"]["meshes_tried"] = tried
@@ -610,7 +617,7 @@ def speed_case(case: str, python: str | None) -> dict:
     peers = {}
     for i in range(len(scripts)):
         records = [r["peers"][i] for r in rounds]
-        record = fastest_round(records, "best")
+        record = fastest_round(records, peer_seconds)
         record["best_s_rounds"] = [x["best"]["seconds"] if x["best"] else None for x in records]
         peers[record["peer"]] = record
     entry["peers"] = peers
@@ -733,12 +740,11 @@ def surface_budget(max_dofs: int) -> dict:
     runs = {}
     for n in sizes:
         for solver in ("mumps", "iterative"):
-            for _ in range(SURFACE_ROUNDS if solver == "mumps" else 1):
-                for ranks in (1, 2):
-                    run = surface_run(ranks, n, solver)
-                    best = runs.get((ranks, n, solver))
-                    if best is None or run["seconds"] < best["seconds"]:
-                        runs[(ranks, n, solver)] = run
+            rounds = [{ranks: surface_run(ranks, n, solver) for ranks in (1, 2)}
+                      for _ in range(SURFACE_ROUNDS if solver == "mumps" else 1)]
+            for ranks in (1, 2):
+                runs[(ranks, n, solver)] = min((r[ranks] for r in rounds),
+                                               key=lambda run: run["seconds"])
 
     def label(ranks, n, solver):
         return f"{ranks} rank(s), {solver}, {runs[(ranks, n, solver)]['dofs']} dofs"

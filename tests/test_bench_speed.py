@@ -20,7 +20,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 from accuracy_vs_cost import PROBLEMS, speed_lines  # noqa: E402
-from bench import coarse_to_fine, fastest_round, peer_record, speed_ratios, speed_target  # noqa: E402
+from bench import (  # noqa: E402
+    coarse_to_fine,
+    fastest_round,
+    peer_record,
+    peer_seconds,
+    solve_seconds,
+    speed_ratios,
+    speed_target,
+)
 from peers.common import fastest_within, reference  # noqa: E402
 
 #: three runs of a peer: too coarse (fast), within (slow), within (faster than the last)
@@ -148,11 +156,11 @@ def test_meshes_are_tried_coarse_to_fine_until_one_is_within_the_tolerance():
 
 def test_each_code_keeps_its_fastest_round():
     runs = [{"solve_s": 0.094, "round": 1}, {"solve_s": 0.051, "round": 2}]
-    assert fastest_round(runs, "solve_s")["round"] == 2
+    assert fastest_round(runs, solve_seconds)["round"] == 2
     peers = [{"best": {"seconds": 0.034}, "round": 1}, {"best": {"seconds": 0.049}, "round": 2},
              {"best": None, "round": 3}]
-    assert fastest_round(peers, "best")["round"] == 1  # a round with no run within comes last
-    assert fastest_round([{"best": None, "round": 1}], "best")["round"] == 1
+    assert fastest_round(peers, peer_seconds)["round"] == 1  # a round with no run within comes last
+    assert fastest_round([{"best": None, "round": 1}], peer_seconds)["round"] == 1
 
 
 def test_the_document_names_the_mesh_and_whether_it_is_the_shipped_one():
